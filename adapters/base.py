@@ -1,0 +1,242 @@
+"""The adapter contract: one small synchronous interface that the harness alone depends on.
+
+An adapter knows physics and nothing about tasks or methods. Everything an engine does not
+decide for itself lives here once, so the three adapters agree by construction:
+
+- the pad geometry and pad frames (a GelSight-Mini-sized gel on each Panda finger);
+- the gripper model: a compliant finger servo, force = k (q_cmd - q) - d qdot, capped,
+  so grip force follows the commanded aperture the way a real parallel gripper's does;
+- the ``delta_ee`` action rule: translation and a world-frame rotation vector added to the
+  *measured* end-effector pose (no target wind-up), gripper as an absolute opening;
+- tangential motion of an object relative to a pad, from poses by finite differences
+  (never from an engine's reported velocities, see ../shared/design/TACTILE.md).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from harness.geometry import Pose
+from harness.scene import Scene
+from harness.types import ACTION_DIM, GRIPPER_MAX, PADS, Contact, SimState
+
+# Pad frames in the end-effector (grasp point) frame, for a finger opening q: the gel
+# surface centre sits at y = +q (left) / -q (right); columns are the pad's x, y, z axes.
+PAD_ROTATIONS_IN_EE = {
+    "left": np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]),
+    "right": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
+}
+PAD_SIDE_SIGN = {"left": 1.0, "right": -1.0}
+# Gel footprint (half extents along pad x, y) and thickness: GelSight Mini is ~18.6 x 14.3 mm
+# of sensing area on a ~4 mm gel; the collision pad is a little longer to cover the tip.
+PAD_HALF_LENGTH = 0.0115
+PAD_HALF_WIDTH = 0.009
+PAD_THICKNESS = 0.004
+
+
+@dataclass(frozen=True)
+class GripperModel:
+    """The common compliant finger servo (per finger). Values give ~20 N per cm of squeeze.
+
+    70 N cap: the Panda hand's continuous grasp force.
+    """
+
+    stiffness: float = 2000.0  # N/m
+    damping: float = 40.0  # N s/m
+    max_force: float = 70.0  # N
+
+    def force(self, q_cmd: float, q: float, qdot: float) -> float:
+        f = self.stiffness * (q_cmd - q) - self.damping * qdot
+        return float(np.clip(f, -self.max_force, self.max_force))
+
+
+@dataclass(frozen=True)
+class AdapterConfig:
+    control_hz: float = 20.0
+    gripper: GripperModel = field(default_factory=GripperModel)
+    # Soft-finger torsional friction: a gel touches over a patch, not a point, so it resists
+    # twist with torque mu * F_n * this length (~2/3 of a 6 mm patch radius). Rigid point
+    # contacts would otherwise let any grasped object pivot freely about the pad normal.
+    pad_torsion_length: float = 0.004  # m
+    # Engine-specific settings (solver iterations, contact softness, ...) go here, so
+    # tasks never need to know which simulator they are in.
+    engine: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RawContact:
+    """A contact as an engine reports it, in the world frame, before pad conversion."""
+
+    body: str
+    point: np.ndarray
+    normal_out_of_pad: np.ndarray
+    penetration: float
+    normal_force: float
+    tangential_force: np.ndarray | None  # world (3,), force on the object by the pad
+
+
+class Snapshot:
+    """Opaque, process-local handle to a saved full state (engine + Python-side state)."""
+
+    def __init__(self, engine_state: Any, python_state: dict[str, Any]) -> None:
+        self.engine_state = engine_state
+        self.python_state = python_state
+
+
+def pad_pose_from_ee(ee: Pose, opening: float, pad: str) -> Pose:
+    """Pose of a pad's gel-surface frame, given the grasp frame and the finger opening."""
+    from scipy.spatial.transform import Rotation
+
+    local = Pose([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0],
+                 Rotation.from_matrix(PAD_ROTATIONS_IN_EE[pad]).as_quat())
+    return ee * local
+
+
+def validate_action(action) -> np.ndarray:
+    a = np.asarray(action, dtype=float).reshape(-1)
+    if a.shape != (ACTION_DIM,):
+        raise ValueError(f"delta_ee action must have {ACTION_DIM} numbers, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action has non-finite values: {a.tolist()}")
+    return a
+
+
+class SimAdapter(ABC):
+    """Base class of every simulator adapter. Subclasses implement the engine hooks."""
+
+    name: str = "abstract"
+
+    def __init__(self, config: AdapterConfig | None = None) -> None:
+        self.config = config or AdapterConfig()
+        self.step_count = 0
+        self.gripper_command = GRIPPER_MAX
+        self._scene: Scene | None = None
+        self._prev_poses: dict[str, Pose] = {}
+
+    # ----------------------------------------------------------------- engine hooks
+    @abstractmethod
+    def _build(self, scene: Scene) -> None:
+        """Reset the engine and build the robot and the scene."""
+
+    @abstractmethod
+    def _set_robot(self, arm_q: np.ndarray, opening: float) -> None:
+        """Teleport the arm joints and fingers (zero velocity)."""
+
+    @abstractmethod
+    def _drive(self, ee_target: Pose) -> None:
+        """Step physics for one control period towards ee_target, running the gripper
+        servo (GripperModel) on every substep with self.gripper_command."""
+
+    @abstractmethod
+    def _raw_contacts(self, pad: str) -> list[RawContact]: ...
+
+    @abstractmethod
+    def _engine_snapshot(self) -> Any: ...
+
+    @abstractmethod
+    def _engine_restore(self, state: Any) -> None: ...
+
+    @abstractmethod
+    def ik(self, ee_pose: Pose) -> np.ndarray:
+        """Arm joint positions that put the grasp frame at ee_pose (from the rest pose)."""
+
+    @abstractmethod
+    def state(self) -> SimState: ...
+
+    @abstractmethod
+    def set_body_pose(self, name: str, pose: Pose) -> None:
+        """Teleport a dynamic body (zero velocity), e.g. during a scripted reset."""
+
+    @abstractmethod
+    def render(self, camera: str, width: int, height: int) -> np.ndarray:
+        """RGB uint8 (height, width, 3) from the 'head' or 'wrist' camera."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release engine resources."""
+
+    def release(self, snapshot: Snapshot) -> None:  # noqa: B027 - optional hook
+        """Free a snapshot's engine-side memory."""
+
+    # -------------------------------------------------------------- the contract
+    def load_scene(self, scene: Scene) -> None:
+        """Start from a clean engine (so an episode never depends on the previous one)."""
+        self._scene = scene
+        self.step_count = 0
+        self.gripper_command = GRIPPER_MAX
+        self._build(scene)
+        self._remember_poses()
+
+    def reset_robot(self, ee_pose: Pose, opening: float = GRIPPER_MAX) -> None:
+        opening = float(np.clip(opening, 0.0, GRIPPER_MAX))
+        self._set_robot(self.ik(ee_pose), opening)
+        self.gripper_command = opening
+        self._remember_poses()
+
+    def step(self, action) -> None:
+        """Execute one delta_ee action for one control period."""
+        a = validate_action(action)
+        ee = self.state().robot.ee_pose
+        from harness.geometry import apply_delta_rotation
+
+        target = Pose(ee.p + a[:3], apply_delta_rotation(ee.q, a[3:6]))
+        self.gripper_command = float(np.clip(a[6], 0.0, GRIPPER_MAX))
+        self._remember_poses()
+        self._drive(target)
+        self.step_count += 1
+
+    def hold(self, steps: int = 1) -> None:
+        """Zero motion with the current gripper command (settling, waiting)."""
+        for _ in range(steps):
+            self.step([0, 0, 0, 0, 0, 0, self.gripper_command])
+
+    def contacts(self, pad: str) -> list[Contact]:
+        if pad not in PADS:
+            raise ValueError(f"unknown pad {pad!r}; valid: {list(PADS)}")
+        pad_now = self.state().robot.pad_poses[pad]
+        pad_prev = self._prev_poses.get(f"pad:{pad}", pad_now)
+        inv_now, inv_prev = pad_now.inv(), pad_prev.inv()
+        out = []
+        for rc in self._raw_contacts(pad):
+            p_local = inv_now.apply(rc.point)
+            n_local = inv_now.rotation.apply(rc.normal_out_of_pad)
+            motion = np.zeros(2)
+            obj_now = self._body_pose_or_none(rc.body)
+            obj_prev = self._prev_poses.get(rc.body)
+            if obj_now is not None and obj_prev is not None:
+                material = obj_now.inv().apply(rc.point)  # the object's point now touching
+                before = inv_prev.apply(obj_prev.apply(material))
+                motion = (p_local - before)[:2]
+            tf = None
+            if rc.tangential_force is not None:
+                tf = inv_now.rotation.apply(rc.tangential_force)[:2]
+            out.append(Contact(rc.body, p_local, n_local, max(0.0, rc.penetration),
+                               max(0.0, rc.normal_force), motion, tf))
+        return out
+
+    def snapshot(self) -> Snapshot:
+        py = {"step_count": self.step_count, "gripper_command": self.gripper_command,
+              "prev_poses": dict(self._prev_poses)}
+        return Snapshot(self._engine_snapshot(), py)
+
+    def restore(self, snapshot: Snapshot) -> None:
+        self._engine_restore(snapshot.engine_state)
+        self.step_count = snapshot.python_state["step_count"]
+        self.gripper_command = snapshot.python_state["gripper_command"]
+        self._prev_poses = dict(snapshot.python_state["prev_poses"])
+
+    # -------------------------------------------------------------- helpers
+    def _body_pose_or_none(self, name: str) -> Pose | None:
+        bodies = self.state().bodies
+        if name in bodies:
+            return bodies[name].pose
+        return None
+
+    def _remember_poses(self) -> None:
+        s = self.state()
+        self._prev_poses = {k: b.pose for k, b in s.bodies.items()}
+        for pad, pose in s.robot.pad_poses.items():
+            self._prev_poses[f"pad:{pad}"] = pose

@@ -1,0 +1,120 @@
+"""One episode: reference chunk -> method -> per-action clipping -> execute -> safety checks.
+
+An episode is a pure function of (task, method config, episode seed) on a given adapter:
+the adapter starts from a clean engine, and every random draw comes from a named stream
+of the episode seed (tasks.base.task_rng).
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from adapters.base import SimAdapter
+from harness.tactile.gel import press_depth_mm
+from harness.tasks.base import Episode, Task, task_rng
+from harness.types import GRIPPER_MAX, PADS, EpisodeRecord, Observation
+
+if TYPE_CHECKING:
+    from methods.base import Method
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    """Execution and safety limits shared by every method (the paper's values)."""
+
+    chunk_size: int = 8
+    # Steps executed open-loop per decision. The paper executes one (num_open_loop_steps=1);
+    # so does the default here: the scripted reference is cheap to query every step.
+    open_loop_steps: int = 1
+    max_translation: float = 0.03  # m per action, per axis
+    max_rotation: float = 0.2  # rad per action, per axis
+    max_gripper_change: float = 0.02  # m per action (the gripper command is absolute)
+    max_press_mm: float = 8.0  # gel press depth beyond which the episode is unsafe
+
+    def __post_init__(self) -> None:
+        if self.chunk_size < 1:
+            raise ValueError(f"chunk_size must be >= 1, got {self.chunk_size}")
+        if not 1 <= self.open_loop_steps <= self.chunk_size:
+            raise ValueError(f"open_loop_steps must be in [1, chunk_size={self.chunk_size}], "
+                             f"got {self.open_loop_steps}")
+
+
+def clip_action(action: np.ndarray, gripper_now: float, cfg: RolloutConfig) -> np.ndarray:
+    a = np.array(action, dtype=float)
+    a[:3] = np.clip(a[:3], -cfg.max_translation, cfg.max_translation)
+    a[3:6] = np.clip(a[3:6], -cfg.max_rotation, cfg.max_rotation)
+    lo = max(0.0, gripper_now - cfg.max_gripper_change)
+    hi = min(GRIPPER_MAX, gripper_now + cfg.max_gripper_change)
+    a[6] = np.clip(a[6], lo, hi)
+    return a
+
+
+def observe(sim: SimAdapter, task: Task, ep: Episode) -> Observation:
+    s = sim.state()
+    contacts = {pad: sim.contacts(pad) for pad in PADS}
+    return Observation(step=s.step - ep.handover_step, instruction=task.instruction,
+                       robot=s.robot, contacts=contacts, _render=sim.render)
+
+
+def press_mm(obs: Observation) -> float:
+    """Deepest gel press over both pads, from each pad's total normal load."""
+    loads = [sum(c.normal_force for c in obs.contacts[pad]) for pad in PADS]
+    return float(press_depth_mm(max(loads)))
+
+
+def run_episode(sim: SimAdapter, task: Task, method: "Method", seed: int,
+                cfg: RolloutConfig | None = None) -> EpisodeRecord:
+    """Run one episode to success, an early stop, or the horizon; errors become failures."""
+    cfg = cfg or RolloutConfig()
+    t0 = time.perf_counter()
+    steps, clipped, max_press = 0, 0, 0.0
+    ep: Episode | None = None
+    try:
+        ep = task.reset(sim, seed)
+        reference = task.reference(sim, ep, task_rng(task.name, seed, "reference"))
+        reference.chunk_size = cfg.chunk_size
+        method.begin_episode(task, ep, sim)
+        stop = "horizon"
+        while steps < task.horizon and stop == "horizon":
+            obs = observe(sim, task, ep)
+            ref_chunk = np.asarray(reference.act(obs), dtype=float)
+            chunk = np.asarray(method.act(obs, ref_chunk), dtype=float)
+            if chunk.ndim != 2 or chunk.shape[1] != 7 or len(chunk) < cfg.open_loop_steps:
+                raise ValueError(f"method returned a chunk of shape {chunk.shape}; expected "
+                                 f"(>= {cfg.open_loop_steps}, 7)")
+            for action in chunk[:cfg.open_loop_steps]:
+                if not np.all(np.isfinite(action)):
+                    stop = "invalid_action"
+                    break
+                a = clip_action(action, sim.gripper_command, cfg)
+                clipped += int(not np.allclose(a, action))
+                sim.step(a)
+                steps += 1
+                now = observe(sim, task, ep)
+                max_press = max(max_press, press_mm(now))
+                reason = task.early_stop(sim, ep)
+                if max_press > cfg.max_press_mm:
+                    reason = "press"
+                if reason:
+                    stop = reason
+                elif task.success(sim, ep):
+                    stop = "success"
+                if stop != "horizon" or steps >= task.horizon:
+                    break
+        success = stop == "success"
+        return EpisodeRecord(task.name, -1, int(seed), success,
+                             unsafe=stop not in ("success", "horizon"), stop_reason=stop,
+                             steps=steps, progress=task.progress(sim, ep),
+                             seconds=time.perf_counter() - t0, clipped_actions=clipped,
+                             max_press_mm=max_press, max_slip_m=ep.max_slip)
+    except Exception as exc:  # an episode that raises is a counted failure, never dropped
+        return EpisodeRecord(task.name, -1, int(seed), False, unsafe=False, stop_reason="error",
+                             steps=steps, progress=0.0, seconds=time.perf_counter() - t0,
+                             clipped_actions=clipped, max_press_mm=max_press,
+                             max_slip_m=ep.max_slip if ep else 0.0,
+                             error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}")

@@ -1,0 +1,183 @@
+"""lift_can: grasp a can lying on the table, lift it and turn it upright in the hand.
+
+Description:
+    A can of 4, 5 or 6 cm diameter lies on its side. The pre-phase places the open gripper
+    around its middle (pitched about the grasp axis) and closes to light contact. The policy
+    must choose the grip (aperture command, hence force), lift the can and turn it upright
+    by rotating about the grasp axis, without letting it pivot or slide out of the pads.
+Randomisations:
+    diameter uniform in {4, 5, 6} cm; x +-2 cm, y +-5 cm; grasp pitch -30..-10 deg about the
+    grasp axis; grasp point offset +-2 cm along the can axis (the pre-phase's own aim error).
+Success conditions:
+    can axis . z > 0.99 (either end up), can centre 6 cm or more above the table, held by
+    both pads, in-hand slip under 5 cm. Unsafe: slip > 5 cm, can dropped, press > 8 mm.
+
+Deviations from UniVTAC, for a rigid-body port: "stood upright" is judged in the hand at the
+top of the lift (UniVTAC's gel deforms; here the can cannot be re-seated on the table
+reliably in all three engines); the grasp offset is added so grip force matters for turning.
+What touch reveals here: a grip too loose for the can (pivot and slide show as shear and
+twist on both pads) - the reference's failure - while vision cannot tell 4 from 5 cm well.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from adapters.base import SimAdapter
+from harness.geometry import Pose
+from harness.policies import ScriptedPolicy, approach_gripper
+from harness.scene import Cylinder, Scene, Shape
+from harness.scene import Body as SceneBody
+from harness.tasks.base import TABLE, Episode, Task, move_towards, scripted_servo
+from harness.types import GRIPPER_MAX, Observation
+
+CAN_LENGTH = 0.11
+CAN_MASS = 0.35  # kg, a full 330 ml can
+CAN_FRICTION = 0.5
+LIFT_HEIGHT = 0.12  # m of lift for the grasp point
+GRIP_STIFFNESS = 2000.0  # must match adapters.base.GripperModel: scripts plan forces with it
+
+
+def can_axis(sim: SimAdapter) -> np.ndarray:
+    return sim.state().bodies["can"].pose.axis(2)
+
+
+def upright_target(ee: Pose, axis_world: np.ndarray) -> Pose:
+    """The grasp orientation that turns the can's axis (signed towards +x at the start)
+    onto world z by the shortest rotation."""
+    a = axis_world / np.linalg.norm(axis_world)
+    cross = np.cross(a, [0.0, 0.0, 1.0])
+    s, c = np.linalg.norm(cross), float(a[2])
+    if s < 1e-9:
+        return ee
+    rot = Rotation.from_rotvec(cross / s * np.arctan2(s, c))
+    return Pose(ee.p, (rot * ee.rotation).as_quat())
+
+
+class LiftCanScript(ScriptedPolicy):
+    """One script for the expert and the reference; they differ in what they know.
+
+    privileged (expert): true diameter and can axis every step, grip sized for the can,
+    slower turn, tightens when it sees the can move in the hand (contact-aware).
+    reference: diameter from a size estimate that regresses to the mean (as a monocular
+    estimate does), a fixed squeeze, fixed fast speeds, and the belief that the can turns
+    rigidly with the hand (contact-blind).
+    """
+
+    def __init__(self, task: "LiftCan", ep: Episode, sim: SimAdapter | None,
+                 diameter: float, squeeze: float, lift_speed: float, turn_speed: float,
+                 axis_in_ee: np.ndarray, chunk_size: int = 8) -> None:
+        super().__init__(chunk_size)
+        self.task, self.ep, self.sim = task, ep, sim
+        self.grip = max(0.0, diameter / 2.0 - squeeze)
+        self.lift_speed, self.turn_speed = lift_speed, turn_speed
+        self.axis_in_ee = axis_in_ee
+        self.start = None
+
+    def rule(self, ee: Pose, gripper_command: float, obs: Observation) -> np.ndarray:
+        if self.start is None:
+            self.start = obs.robot.ee_pose.p.copy()
+        if self.sim is not None:  # privileged: watch the can in the hand, tighten on slip
+            slip = self.task.slip(self.sim, self.ep)
+            if slip > 0.002:
+                self.grip = max(0.0, self.grip - 0.0005)
+        if gripper_command > self.grip + 1e-4:
+            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
+        if self.sim is not None:
+            axis = can_axis(self.sim)
+            axis = axis if axis[0] + axis[2] >= 0 else -axis
+        else:
+            axis = ee.rotation.apply(self.axis_in_ee)
+        target = upright_target(Pose(lift_to, ee.q), axis)
+        if ee.p[2] < lift_to[2] - 0.01:
+            target = Pose(lift_to, ee.q)  # lift first, then turn
+        d = move_towards(ee, target, self.lift_speed, self.turn_speed)
+        return np.concatenate([d, [self.grip]])
+
+
+class LiftCan(Task):
+    name = "lift_can"
+    instruction = "lift the can and stand it upright"
+    horizon = 100
+    held_object = "can"
+    slip_limit = 0.05
+
+    def sample(self, rng: np.random.Generator) -> dict:
+        return {
+            "diameter": float(rng.choice([0.04, 0.05, 0.06])),
+            "x": float(0.5 + rng.uniform(-0.02, 0.02)),
+            "y": float(rng.uniform(-0.05, 0.05)),
+            "pitch": float(np.deg2rad(rng.uniform(-30.0, -10.0))),
+            "grasp_offset": float(rng.uniform(-0.02, 0.02)),
+        }
+
+    def scene(self, params: dict) -> Scene:
+        r = params["diameter"] / 2.0
+        can = SceneBody("can", (Shape(Cylinder(r, CAN_LENGTH), rgba=(0.8, 0.1, 0.1, 1.0)),),
+                        Pose.from_euler([params["x"], params["y"], r], [0.0, np.pi / 2, 0.0]),
+                        mass=CAN_MASS, friction=CAN_FRICTION)
+        return Scene(bodies=(TABLE, can))
+
+    def grasp_pose(self, params: dict, height: float = 0.0) -> Pose:
+        r = params["diameter"] / 2.0
+        down = Rotation.from_euler("x", np.pi)
+        rot = Rotation.from_euler("y", params["pitch"]) * down
+        p = np.array([params["x"] + params["grasp_offset"], params["y"], r])
+        return Pose(p - height * rot.apply([0.0, 0.0, 1.0]), rot.as_quat())
+
+    def pre_phase(self, sim: SimAdapter, ep: Episode) -> None:
+        r = ep.params["diameter"] / 2.0
+        sim.hold(5)  # let the can settle on the table
+        sim.reset_robot(self.grasp_pose(ep.params, height=0.08), GRIPPER_MAX)
+        scripted_servo(sim, self.grasp_pose(ep.params), GRIPPER_MAX, max_step=0.02)
+        sim.hold(2)
+        for _ in range(3):  # close to light contact: ~2 N per pad
+            sim.step([0, 0, 0, 0, 0, 0, r - 0.001])
+        ep.data["start_axis"] = can_axis(sim).tolist()
+
+    # -------------------------------------------------------------- judging
+    def _height(self, sim: SimAdapter, ep: Episode) -> float:
+        return float(sim.state().bodies["can"].pose.p[2] - ep.params["diameter"] / 2.0)
+
+    def success(self, sim: SimAdapter, ep: Episode) -> bool:
+        upright = abs(float(can_axis(sim)[2])) > 0.99
+        lifted = self._height(sim, ep) > 0.06
+        return bool(upright and lifted and self.touching_both_pads(sim, "can")
+                    and self.slip(sim, ep) < self.slip_limit)
+
+    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        reason = super().early_stop(sim, ep)
+        if reason:
+            return reason
+        touching = any(c.body == "can" for pad in ("left", "right") for c in sim.contacts(pad))
+        ee_up = sim.state().robot.ee_pose.p[2] - sim.state().bodies["can"].pose.p[2]
+        if not touching and ee_up > 0.03:
+            return "dropped"
+        return None
+
+    def progress(self, sim: SimAdapter, ep: Episode) -> float:
+        lift = np.clip(self._height(sim, ep) / 0.06, 0.0, 1.0)
+        upright = np.clip((abs(float(can_axis(sim)[2])) - 0.0) / 0.99, 0.0, 1.0)
+        held = 1.0 if self.touching_both_pads(sim, "can") else 0.5
+        return float(held * (0.5 * lift + 0.5 * upright))
+
+    # -------------------------------------------------------------- policies
+    def _axis_in_ee(self, sim: SimAdapter, axis_world: np.ndarray) -> np.ndarray:
+        a = axis_world if axis_world[0] >= 0 else -axis_world
+        return sim.state().robot.ee_pose.rotation.inv().apply(a)
+
+    def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
+        force = 25.0  # N per pad: ~3.6x the load a 0.35 kg can puts on mu = 0.5
+        return LiftCanScript(self, ep, sim, ep.params["diameter"], force / GRIP_STIFFNESS,
+                             lift_speed=0.015, turn_speed=0.08,
+                             axis_in_ee=self._axis_in_ee(sim, can_axis(sim)))
+
+    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
+        d = ep.params["diameter"]
+        d_est = 0.05 + 0.4 * (d - 0.05) + rng.normal(0.0, 0.003)
+        lying = np.array([1.0, 0.0, 0.0])  # it knows the can lies on its side, roughly
+        lying = Rotation.from_euler("z", rng.normal(0.0, np.deg2rad(2.0))).apply(lying)
+        return LiftCanScript(self, ep, None, d_est, squeeze=0.007, lift_speed=0.02,
+                             turn_speed=0.15, axis_in_ee=self._axis_in_ee(sim, lying))
