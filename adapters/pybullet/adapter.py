@@ -19,7 +19,7 @@ from adapters.base import (
     pad_pose_from_ee,
 )
 from adapters.pybullet.panda_urdf import panda_urdf_path
-from harness.geometry import Pose
+from harness.geometry import Pose, rotation_delta
 from harness.scene import Articulation, Body, Box, Capsule, Cylinder, Mesh, Scene, Shape, Sphere
 from harness.types import CAMERAS, BodyState, RobotState, SimState
 
@@ -202,39 +202,50 @@ class PyBulletAdapter(SimAdapter):
         self._state_cache = None
 
     def ik(self, ee_pose: Pose) -> np.ndarray:
+        """Iterated differential IK from the rest pose (teleports the arm while solving,
+        then puts it back: only for resets, never mid-episode)."""
         c = self.client
         saved = [pb.getJointState(self.robot, j, physicsClientId=c)[0] for j in ARM_JOINTS]
-        for j, q in zip(ARM_JOINTS, ARM_REST):
-            pb.resetJointState(self.robot, j, float(q), physicsClientId=c)
-        q = self._solve_ik(ee_pose, refine=20)
-        for j, qs in zip(ARM_JOINTS, saved):
-            pb.resetJointState(self.robot, j, qs, physicsClientId=c)
+        q = ARM_REST.copy()
+        for _ in range(100):
+            self._teleport_arm(q)
+            ee = self._ee_pose()
+            err = np.concatenate([ee_pose.p - ee.p, rotation_delta(ee.q, ee_pose.q)])
+            if np.linalg.norm(err) < 1e-7:
+                break
+            q = np.clip(q + self._dls_step(q, err), ARM_LOWER, ARM_UPPER)
+        self._teleport_arm(np.array(saved))
         self._state_cache = None
         return q
 
-    def _solve_ik(self, ee_pose: Pose, refine: int = 1) -> np.ndarray:
-        """Damped least squares from the current joints; `refine` re-seeds from the answer."""
+    def _teleport_arm(self, q: np.ndarray) -> None:
+        for j, qj in zip(ARM_JOINTS, q):
+            pb.resetJointState(self.robot, j, float(qj), physicsClientId=self.client)
+
+    def _ee_pose(self) -> Pose:
+        ls = pb.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True,
+                             physicsClientId=self.client)
+        return Pose(ls[4], ls[5])
+
+    def _dls_step(self, q: np.ndarray, err: np.ndarray, null_gain: float = 0.05) -> np.ndarray:
+        """Damped-least-squares joint step for a 6D pose error (world frame), with a weak
+        pull towards the rest pose in the null space (keeps the redundant elbow tidy)."""
         c = self.client
-        lower = list(ARM_LOWER) + [0.0, 0.0]
-        upper = list(ARM_UPPER) + [0.04, 0.04]
-        ranges = [u - lo for u, lo in zip(upper, lower)]
         fingers = [pb.getJointState(self.robot, j, physicsClientId=c)[0] for j in FINGER_JOINTS]
-        q = None
-        for k in range(refine):
-            sol = pb.calculateInverseKinematics(
-                self.robot, EE_LINK, ee_pose.p.tolist(), ee_pose.q.tolist(),
-                lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
-                restPoses=list(ARM_REST) + fingers, maxNumIterations=50,
-                residualThreshold=1e-6, physicsClientId=c)
-            q = np.clip(np.array(sol[:7]), ARM_LOWER, ARM_UPPER)
-            if k + 1 < refine:
-                for j, qj in zip(ARM_JOINTS, q):
-                    pb.resetJointState(self.robot, j, float(qj), physicsClientId=c)
-        return q
+        zeros = [0.0] * 9
+        lin, ang = pb.calculateJacobian(self.robot, EE_LINK, [0.0, 0.0, 0.0],
+                                        list(q) + fingers, zeros, zeros, physicsClientId=c)
+        jac = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
+        pinv = jac.T @ np.linalg.inv(jac @ jac.T + 1e-4 * np.eye(6))
+        null = (np.eye(7) - pinv @ jac) @ (null_gain * (ARM_REST - q))
+        return pinv @ err + null
 
     def _drive(self, ee_target: Pose) -> None:
         c = self.client
-        q_target = self._solve_ik(ee_target)
+        q = np.array([s[0] for s in pb.getJointStates(self.robot, ARM_JOINTS, physicsClientId=c)])
+        ee = self._ee_pose()
+        err = np.concatenate([ee_target.p - ee.p, rotation_delta(ee.q, ee_target.q)])
+        q_target = np.clip(q + self._dls_step(q, err), ARM_LOWER, ARM_UPPER)
         pb.setJointMotorControlArray(
             self.robot, ARM_JOINTS, pb.POSITION_CONTROL, targetPositions=q_target.tolist(),
             forces=ARM_EFFORT.tolist(), positionGains=[self.engine["arm_position_gain"]] * 7,

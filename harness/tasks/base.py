@@ -42,7 +42,7 @@ class Episode:
     seed: int
     params: dict[str, Any]
     handover_step: int = 0
-    grasp_in_ee: Pose | None = None  # the held object's pose in the grasp frame at hand-over
+    grasp_point_in_object: np.ndarray | None = None  # grasp centre at hand-over, object frame
     data: dict[str, Any] = field(default_factory=dict)
     max_slip: float = 0.0
 
@@ -91,19 +91,21 @@ class Task(ABC):
         self.pre_phase(sim, ep)
         ep.handover_step = sim.step_count
         if self.held_object is not None:
-            ep.grasp_in_ee = self.object_in_ee(sim)
+            s = sim.state()
+            ep.grasp_point_in_object = s.bodies[self.held_object].pose.inv().apply(
+                s.robot.ee_pose.p)
         return ep
 
     # -------------------------------------------------------------- shared measures
-    def object_in_ee(self, sim: SimAdapter) -> Pose:
-        s = sim.state()
-        return s.robot.ee_pose.inv() * s.bodies[self.held_object].pose
-
     def slip(self, sim: SimAdapter, ep: Episode) -> float:
-        """Translation of the held object in the grasp frame since the hand-over (m)."""
-        if ep.grasp_in_ee is None:
+        """In-hand slip (m): how far the object's material point that sat at the grasp
+        centre at the hand-over has slid away from the grasp centre. Turning about the
+        grasp centre is not slip; sliding along or out of the pads is."""
+        if ep.grasp_point_in_object is None:
             return 0.0
-        return float(np.linalg.norm(self.object_in_ee(sim).p - ep.grasp_in_ee.p))
+        s = sim.state()
+        point = s.bodies[self.held_object].pose.apply(ep.grasp_point_in_object)
+        return float(np.linalg.norm(point - s.robot.ee_pose.p))
 
     @staticmethod
     def touching_both_pads(sim: SimAdapter, body: str) -> bool:

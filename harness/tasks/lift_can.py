@@ -1,13 +1,13 @@
 """lift_can: grasp a can lying on the table, lift it and turn it upright in the hand.
 
 Description:
-    A can of 4, 5 or 6 cm diameter lies on its side. The pre-phase places the open gripper
+    A can of 4, 5 or 6 cm diameter lies on its side (axis along y). The pre-phase places the open gripper
     around its middle (pitched about the grasp axis) and closes to light contact. The policy
     must choose the grip (aperture command, hence force), lift the can and turn it upright
     by rotating about the grasp axis, without letting it pivot or slide out of the pads.
 Randomisations:
     diameter uniform in {4, 5, 6} cm; x +-2 cm, y +-5 cm; grasp pitch -30..-10 deg about the
-    grasp axis; grasp point offset +-2 cm along the can axis (the pre-phase's own aim error).
+    grasp axis (in the grasp frame); grasp point offset +-2 cm along the can axis (the pre-phase's own aim error).
 Success conditions:
     can axis . z > 0.99 (either end up), can centre 6 cm or more above the table, held by
     both pads, in-hand slip under 5 cm. Unsafe: slip > 5 cm, can dropped, press > 8 mm.
@@ -44,8 +44,8 @@ def can_axis(sim: SimAdapter) -> np.ndarray:
 
 
 def upright_target(ee: Pose, axis_world: np.ndarray) -> Pose:
-    """The grasp orientation that turns the can's axis (signed towards +x at the start)
-    onto world z by the shortest rotation."""
+    """The grasp orientation that turns the (signed) can axis onto world z by the
+    shortest rotation."""
     a = axis_world / np.linalg.norm(axis_world)
     cross = np.cross(a, [0.0, 0.0, 1.0])
     s, c = np.linalg.norm(cross), float(a[2])
@@ -85,11 +85,11 @@ class LiftCanScript(ScriptedPolicy):
         if gripper_command > self.grip + 1e-4:
             return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
         lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
+        believed = ee.rotation.apply(self.axis_in_ee)  # the can turning rigidly with the hand
+        axis = believed
         if self.sim is not None:
             axis = can_axis(self.sim)
-            axis = axis if axis[0] + axis[2] >= 0 else -axis
-        else:
-            axis = ee.rotation.apply(self.axis_in_ee)
+            axis = axis if axis @ believed >= 0 else -axis
         target = upright_target(Pose(lift_to, ee.q), axis)
         if ee.p[2] < lift_to[2] - 0.01:
             target = Pose(lift_to, ee.q)  # lift first, then turn
@@ -116,15 +116,16 @@ class LiftCan(Task):
     def scene(self, params: dict) -> Scene:
         r = params["diameter"] / 2.0
         can = SceneBody("can", (Shape(Cylinder(r, CAN_LENGTH), rgba=(0.8, 0.1, 0.1, 1.0)),),
-                        Pose.from_euler([params["x"], params["y"], r], [0.0, np.pi / 2, 0.0]),
+                        Pose.from_euler([params["x"], params["y"], r], [np.pi / 2, 0.0, 0.0]),
                         mass=CAN_MASS, friction=CAN_FRICTION)
         return Scene(bodies=(TABLE, can))
 
     def grasp_pose(self, params: dict, height: float = 0.0) -> Pose:
         r = params["diameter"] / 2.0
-        down = Rotation.from_euler("x", np.pi)
-        rot = Rotation.from_euler("y", params["pitch"]) * down
-        p = np.array([params["x"] + params["grasp_offset"], params["y"], r])
+        # Pointing down, fingers closing along world x (across the can, whose axis is y).
+        down = Rotation.from_euler("z", np.pi / 2) * Rotation.from_euler("x", np.pi)
+        rot = down * Rotation.from_euler("y", params["pitch"])  # pitch in the grasp frame
+        p = np.array([params["x"], params["y"] + params["grasp_offset"], r])
         return Pose(p - height * rot.apply([0.0, 0.0, 1.0]), rot.as_quat())
 
     def pre_phase(self, sim: SimAdapter, ep: Episode) -> None:
@@ -165,8 +166,11 @@ class LiftCan(Task):
 
     # -------------------------------------------------------------- policies
     def _axis_in_ee(self, sim: SimAdapter, axis_world: np.ndarray) -> np.ndarray:
-        a = axis_world if axis_world[0] >= 0 else -axis_world
-        return sim.state().robot.ee_pose.rotation.inv().apply(a)
+        """The can axis in the grasp frame, signed towards where the gripper points, so
+        the turn continues the grasp's pitch (60-80 deg, not 100-120)."""
+        ee = sim.state().robot.ee_pose
+        a = axis_world if axis_world @ ee.axis(2) >= 0 else -axis_world
+        return ee.rotation.inv().apply(a)
 
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
         force = 25.0  # N per pad: ~3.6x the load a 0.35 kg can puts on mu = 0.5
@@ -177,7 +181,7 @@ class LiftCan(Task):
     def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
         d = ep.params["diameter"]
         d_est = 0.05 + 0.4 * (d - 0.05) + rng.normal(0.0, 0.003)
-        lying = np.array([1.0, 0.0, 0.0])  # it knows the can lies on its side, roughly
+        lying = np.array([0.0, 1.0, 0.0])  # it knows the can lies on its side, roughly
         lying = Rotation.from_euler("z", rng.normal(0.0, np.deg2rad(2.0))).apply(lying)
-        return LiftCanScript(self, ep, None, d_est, squeeze=0.007, lift_speed=0.02,
-                             turn_speed=0.15, axis_in_ee=self._axis_in_ee(sim, lying))
+        return LiftCanScript(self, ep, None, d_est, squeeze=0.010, lift_speed=0.02,
+                             turn_speed=0.10, axis_in_ee=self._axis_in_ee(sim, lying))
