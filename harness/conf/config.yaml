@@ -1,0 +1,25 @@
+# Root config of `harness run`. Every key can be overridden on the command line:
+#   harness run suite=univtac method=reference sim=pybullet protocol=smoke episodes=5
+defaults:
+  - sim: pybullet
+  - method: reference
+  - protocol: full
+  - executor: processes
+  - _self_
+
+suite: univtac
+tasks: null         # null: the suite's tasks; or a subset, e.g. tasks=[lift_can]
+episodes: null      # null: the protocol's count per task
+seed: 0             # run seed: the method's training seed and the evaluation cohort
+variant: default    # ablation / configuration label, logged as the `variant` tag
+output_dir: runs    # journals, summaries and (by default) the SQLite MLflow store
+run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
+resume: null        # a run name or folder under output_dir to continue
+progress_bar: true
+
+rollout:
+  chunk_size: 8       # H: steps in a reference chunk
+  open_loop_steps: 1  # steps executed per decision; the paper's num_open_loop_steps
+
+tracking:
+  uri: null           # null: $MLFLOW_TRACKING_URI, else sqlite:///<output_dir>/mlflow.db

@@ -1,0 +1,3 @@
+# Local worker processes; null workers = one per core.
+name: processes
+workers: null

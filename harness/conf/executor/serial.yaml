@@ -1,0 +1,2 @@
+name: serial
+workers: 1

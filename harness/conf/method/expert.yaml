@@ -1,0 +1,2 @@
+# The privileged scripted expert: checks that every task is solvable; makes demonstrations.
+name: expert

@@ -1,0 +1,2 @@
+# The frozen contact-blind reference alone (stands where the paper's OpenVLA-OFT stands).
+name: reference

@@ -1,0 +1,70 @@
+"""Suites, episode seeds and the protocols.
+
+Seeds: training seeds are [0, EVAL_SEED_BASE); evaluation seeds start at EVAL_SEED_BASE, so
+no method can train on a start it is evaluated on. Evaluation seeds depend on the run seed
+(a cohort per run seed) but not on the method, so every method with the same run seed is
+evaluated on the same, matched starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import yaml
+
+from harness.registry import UnknownName
+from harness.tasks import TASKS
+
+EVAL_SEED_BASE = 1_000_000
+COHORT_SIZE = 10_000  # evaluation seeds per run seed
+
+
+def eval_seed(run_seed: int, index: int) -> int:
+    if not 0 <= index < COHORT_SIZE:
+        raise ValueError(f"episode index must be in [0, {COHORT_SIZE}), got {index}")
+    if run_seed < 0:
+        raise ValueError(f"run seed must be >= 0, got {run_seed}")
+    return EVAL_SEED_BASE + COHORT_SIZE * int(run_seed) + int(index)
+
+
+def train_seed(run_seed: int, index: int) -> int:
+    """Training starts for methods that learn; disjoint from every evaluation seed."""
+    s = int(run_seed) * COHORT_SIZE * 10 + int(index)
+    if not 0 <= s < EVAL_SEED_BASE:
+        raise ValueError(f"training seed {s} would overlap the evaluation seeds")
+    return s
+
+
+def is_eval_seed(seed: int) -> bool:
+    return seed >= EVAL_SEED_BASE
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    description: str
+    kind: str  # "simulated" | "physical"
+    episodes_per_task: int
+    tasks: tuple[str, ...]
+
+
+def suites_dir() -> Path:
+    return Path(str(resources.files("suites")))
+
+
+def suite_names() -> list[str]:
+    return sorted(p.stem for p in suites_dir().glob("*.yaml"))
+
+
+def load_suite(name: str) -> Suite:
+    path = suites_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise UnknownName("suite", name, suite_names())
+    raw = yaml.safe_load(path.read_text())
+    suite = Suite(raw["name"], raw.get("description", ""), raw.get("kind", "simulated"),
+                  int(raw["episodes_per_task"]), tuple(raw["tasks"]))
+    for task in suite.tasks:
+        TASKS.check(task)
+    return suite

@@ -1,0 +1,251 @@
+"""`harness run`: main -> all tasks -> one task -> one rollout.
+
+    validate the config (nothing is written before it passes)
+    -> run folder + run.json (config, MLflow ids) -> parent MLflow run
+    -> episodes through an executor, each journaled the moment it finishes
+    -> a child MLflow run per task as soon as its episodes are all in
+    -> summary.json (+ a printed table), parent run finished.
+
+A killed run resumes from its journal (`resume=<run name>`): finished episodes are never
+re-run or duplicated, so the final numbers equal an uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from adapters import ADAPTERS
+from harness import executors
+from harness.journal import Journal
+from harness.protocol import Suite, eval_seed, load_suite
+from harness.registry import UnknownName
+from harness.rollout import RolloutConfig
+from harness.tasks import TASKS
+from harness.tracking import Tracker, resolve_tracking_uri
+from harness.worker import EpisodeSpec, WorkerSpec
+from methods import METHODS
+from results.stats import summarise
+
+
+class ConfigError(ValueError):
+    """A bad value in the run's configuration (exit code 2, nothing written)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    suite: Suite
+    tasks: tuple[str, ...]
+    episodes: int
+    worker: WorkerSpec
+    executor: str
+    workers: int | None
+
+
+def plan_run(cfg: dict[str, Any]) -> Plan:
+    """Validate everything a run needs; raise ConfigError naming the bad value."""
+    try:
+        suite = load_suite(str(cfg["suite"]))
+        ADAPTERS.check(cfg["sim"]["name"])
+        METHODS.check(cfg["method"]["name"])
+        tasks = tuple(cfg["tasks"]) if cfg.get("tasks") else suite.tasks
+        for t in tasks:
+            TASKS.check(t)
+            if t not in suite.tasks:
+                raise UnknownName(f"task of suite {suite.name!r}", t, list(suite.tasks))
+        if cfg["executor"]["name"] not in executors.EXECUTORS:
+            raise UnknownName("executor", cfg["executor"]["name"], list(executors.EXECUTORS))
+    except UnknownName as exc:
+        raise ConfigError(str(exc)) from exc
+    episodes = cfg.get("episodes")
+    if episodes is None:
+        episodes = cfg["protocol"].get("episodes") or suite.episodes_per_task
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise ConfigError(f"episodes must be a positive integer, got {episodes!r}")
+    seed = cfg.get("seed")
+    if not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    workers = cfg["executor"].get("workers")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")
+    try:
+        RolloutConfig(**cfg["rollout"])
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"rollout: {exc}") from exc
+    method_cfg = {k: v for k, v in cfg["method"].items() if k != "name"}
+    worker = WorkerSpec(sim=cfg["sim"]["name"], control_hz=float(cfg["sim"]["control_hz"]),
+                        engine=dict(cfg["sim"].get("engine") or {}),
+                        method=cfg["method"]["name"], method_config=method_cfg,
+                        rollout=dict(cfg["rollout"]))
+    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers)
+
+
+def default_run_name(cfg: dict[str, Any]) -> str:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    return (f"{cfg['suite']}__{cfg['method']['name']}__{cfg['variant']}__{cfg['sim']['name']}"
+            f"__{cfg['seed']}__{stamp}")
+
+
+class RunState:
+    """run.json: the resolved config and the MLflow ids, rewritten atomically."""
+
+    def __init__(self, path: Path, data: dict[str, Any]) -> None:
+        self.path, self.data = path, data
+
+    @staticmethod
+    def create(path: Path, cfg: dict[str, Any], run_name: str) -> "RunState":
+        if path.exists():
+            raise ConfigError(f"run {run_name!r} already exists at {path.parent}; "
+                              f"continue it with resume={run_name}")
+        state = RunState(path, {"run_name": run_name, "config": cfg, "status": "running",
+                                "parent_run_id": None, "children": {}})
+        state.save()
+        return state
+
+    @staticmethod
+    def load(path: Path) -> "RunState":
+        return RunState(path, json.loads(path.read_text()))
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(self.data, indent=2, sort_keys=True))
+        os.replace(tmp, self.path)
+
+
+def resolve_resume(output_dir: Path, resume: str) -> Path:
+    candidates = [Path(resume), output_dir / resume]
+    for c in candidates:
+        if (c / "run.json").is_file():
+            return c
+    known = sorted(p.parent.name for p in output_dir.glob("*/run.json")) if output_dir.is_dir() else []
+    raise ConfigError(f"resume={resume!r}: no run.json there; runs under {output_dir}: "
+                      f"{', '.join(known) or 'none'}")
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="ep", disable=None if enabled else True,
+                dynamic_ncols=True, file=sys.stderr)
+
+
+def run(cfg: dict[str, Any], echo=print) -> Path:
+    """Run (or resume) a suite; return the path of summary.json."""
+    output_dir = Path(cfg["output_dir"])
+    if cfg.get("resume"):
+        run_dir = resolve_resume(output_dir, str(cfg["resume"]))
+        state = RunState.load(run_dir / "run.json")
+        saved = state.data["config"]
+        saved["executor"] = cfg["executor"]  # how to run may change; what to run may not
+        saved["progress_bar"] = cfg.get("progress_bar", True)
+        cfg = saved
+        plan = plan_run(cfg)
+    else:
+        plan = plan_run(cfg)
+        name = cfg.get("run_name") or default_run_name(cfg)
+        run_dir = output_dir / name
+        state = RunState.create(run_dir / "run.json", cfg, name)
+    run_name = state.data["run_name"]
+
+    tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), output_dir), output_dir)
+    exp_id = tracker.experiment(plan.suite.name)
+    tags = {"suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
+            "variant": str(cfg["variant"]), "seed": str(cfg["seed"]),
+            "protocol": cfg["protocol"]["name"]}
+    if not state.data["parent_run_id"]:
+        state.data["parent_run_id"] = tracker.start_parent(exp_id, run_name, cfg, tags)
+        state.save()
+    parent = state.data["parent_run_id"]
+
+    journal = Journal(run_dir / "journal.jsonl")
+    wanted = [EpisodeSpec(t, i, eval_seed(cfg["seed"], i))
+              for t in plan.tasks for i in range(plan.episodes)]
+    todo = [e for e in wanted if not journal.done(e.task, e.index)]
+    if len(todo) < len(wanted):
+        echo(f"resuming {run_name}: {len(wanted) - len(todo)} of {len(wanted)} episodes "
+             f"already journaled")
+
+    def log_finished_tasks() -> None:
+        for t in plan.tasks:
+            recs = journal.for_task(t)
+            if len(recs) == plan.episodes and t not in state.data["children"]:
+                stats = summarise(recs)
+                state.data["children"][t] = tracker.log_task(exp_id, parent, run_name, t,
+                                                             stats, recs, tags, cfg)
+                state.save()
+
+    t0 = time.perf_counter()
+    bar = _progress(len(wanted), len(wanted) - len(todo), cfg.get("progress_bar", True))
+    try:
+        log_finished_tasks()
+        for rec in executors.run(plan.executor, plan.worker, todo, plan.workers):
+            journal.append(rec)
+            bar.update(1)
+            if rec.error:
+                bar.write(f"episode {rec.task}#{rec.index} raised: {rec.error.splitlines()[0]}")
+            log_finished_tasks()
+    except KeyboardInterrupt:
+        bar.close()
+        journal.close()
+        echo(f"interrupted: {len(journal.records)} episodes are journaled; continue with\n"
+             f"  harness run resume={run_name} output_dir={output_dir}")
+        raise
+    bar.close()
+    wall = time.perf_counter() - t0
+    journal.close()
+
+    summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
+    summary_path = run_dir / "summary.json"
+    summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
+    parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
+                      for t, s in summary["tasks"].items()}
+    parent_metrics["eval/mean_success_rate"] = summary["mean_success_rate"]
+    parent_metrics["eval/unsafe_rate"] = summary["unsafe_rate"]
+    parent_metrics["eval/num_errors"] = summary["num_errors"]
+    tracker.finish_parent(parent, parent_metrics, summary_path)
+    state.data["status"] = "finished"
+    state.save()
+    echo(format_table(summary))
+    echo(f"summary: {summary_path}")
+    return summary_path
+
+
+def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri: str,
+                  wall_seconds: float) -> dict:
+    tasks = {}
+    for t in plan.tasks:
+        stats = summarise(journal.for_task(t))
+        stats["mlflow_run_id"] = state.data["children"].get(t)
+        tasks[t] = stats
+    n = sum(s["episodes"] for s in tasks.values())
+    return {
+        "run_name": state.data["run_name"],
+        "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
+        "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
+        "episodes_per_task": plan.episodes,
+        "tasks": tasks,
+        "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),
+        "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n if n else 0.0,
+        "num_errors": sum(s["num_errors"] for s in tasks.values()),
+        "mlflow": {"tracking_uri": uri, "parent_run_id": state.data["parent_run_id"]},
+        "wall_seconds_this_session": wall_seconds,
+    }
+
+
+def format_table(summary: dict) -> str:
+    head = (f"{summary['suite']} / {summary['method']} ({summary['variant']}) on "
+            f"{summary['sim']}, seed {summary['seed']}, {summary['protocol']} protocol")
+    rows = [f"{'task':<16}{'success':>10}{'95% CI':>16}{'unsafe':>8}{'errors':>8}{'s/ep':>8}"]
+    for t, s in summary["tasks"].items():
+        ci = f"[{s['success_ci_low']:.2f}, {s['success_ci_high']:.2f}]"
+        rows.append(f"{t:<16}{s['successes']:>4}/{s['episodes']:<5}{ci:>16}{s['unsafe']:>8}"
+                    f"{s['num_errors']:>8}{s['seconds_per_episode']:>8.2f}")
+    rows.append(f"{'mean':<16}{summary['mean_success_rate']:>10.3f}")
+    return "\n".join([head, *rows])

@@ -1,0 +1,53 @@
+"""What runs inside an executor's worker: one adapter and one method, built once, then
+episodes. Holds no tracking client: workers only return records."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from adapters import ADAPTERS
+from adapters.base import AdapterConfig
+from harness.rollout import RolloutConfig, run_episode
+from harness.tasks import TASKS
+from harness.types import EpisodeRecord
+from methods import METHODS
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """Everything a worker needs, as plain data (it crosses process boundaries)."""
+
+    sim: str
+    control_hz: float = 20.0
+    engine: dict[str, Any] = field(default_factory=dict)
+    method: str = "reference"
+    method_config: dict[str, Any] = field(default_factory=dict)
+    rollout: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    task: str
+    index: int
+    seed: int
+
+
+class EpisodeWorker:
+    def __init__(self, spec: WorkerSpec) -> None:
+        self.spec = spec
+        adapter_cls = ADAPTERS.get(spec.sim)
+        self.sim = adapter_cls(AdapterConfig(control_hz=spec.control_hz, engine=dict(spec.engine)))
+        self.method = METHODS.get(spec.method)(**spec.method_config)
+        self.rollout = RolloutConfig(**spec.rollout)
+        self._tasks: dict[str, Any] = {}
+
+    def __call__(self, ep: EpisodeSpec) -> EpisodeRecord:
+        if ep.task not in self._tasks:
+            self._tasks[ep.task] = TASKS.get(ep.task)()
+        rec = run_episode(self.sim, self._tasks[ep.task], self.method, ep.seed, self.rollout)
+        rec.index = ep.index
+        return rec
+
+    def close(self) -> None:
+        self.sim.close()

@@ -1,0 +1,155 @@
+"""The adapter contract (adapters/base.py), checked for every registered adapter.
+
+A new simulator is a new module plus passing this file. Tolerances that an engine cannot
+meet exactly (restore mid-grasp) are stated per adapter and the achieved error is printed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harness.geometry import Pose, rotation_distance
+from harness.tasks import TASKS
+from harness.types import GRIPPER_MAX
+from tests.conftest import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block
+
+# Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
+RESTORE_TOLERANCE = {"pybullet": 1e-9}
+
+
+def _lift_actions(n: int = 20) -> list[np.ndarray]:
+    return [np.array([0.0, 0.0, 0.004, 0.0, 0.0, 0.01 * (-1) ** k, 0.01]) for k in range(n)]
+
+
+def test_restore_then_replay_reproduces_the_trajectory(adapter):
+    grasp_block(adapter)
+    adapter.step([0, 0, 0.01, 0, 0, 0, 0.01])  # mid-grasp, in the air
+    snap = adapter.snapshot()
+    first = []
+    for a in _lift_actions():
+        adapter.step(a)
+        first.append(adapter.state().pose_vector())
+    adapter.restore(snap)
+    err = 0.0
+    for a, ref in zip(_lift_actions(), first):
+        adapter.step(a)
+        err = max(err, float(np.max(np.abs(adapter.state().pose_vector() - ref))))
+    adapter.release(snap)
+    print(f"{adapter.name}: max pose-vector error after restore + 20 steps = {err:.3e}")
+    assert err <= RESTORE_TOLERANCE.get(adapter.name, 1e-3)
+
+
+def test_same_actions_give_the_same_trajectory(adapter):
+    runs = []
+    for _ in range(2):
+        grasp_block(adapter)
+        for a in _lift_actions(10):
+            adapter.step(a)
+        runs.append(adapter.state().pose_vector())
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_closed_grasp_touches_both_pads(adapter):
+    grasp_block(adapter)
+    for pad in ("left", "right"):
+        contacts = [c for c in adapter.contacts(pad) if c.body == "block"]
+        assert contacts, f"no contact on the {pad} pad"
+        load = sum(c.normal_force for c in contacts)
+        assert 5.0 < load < 100.0, f"{pad} pad load {load:.1f} N"
+        for c in contacts:  # pad frame: z out of the gel, towards the object
+            assert c.normal[2] > 0.9
+            assert abs(c.point[2]) < 2e-3 and abs(c.point[0]) < 0.02
+            assert c.tangential_motion.shape == (2,)
+
+
+def test_no_contact_when_open_in_free_space(adapter):
+    adapter.load_scene(block_scene())
+    adapter.reset_robot(Pose([0.4, 0.2, 0.3], GRASP_DOWN), GRIPPER_MAX)
+    adapter.hold(2)
+    assert adapter.contacts("left") == [] and adapter.contacts("right") == []
+
+
+def test_gripper_sign_convention(adapter):
+    """Command = absolute opening per finger in m; larger opens; 0 closes."""
+    adapter.load_scene(block_scene())
+    adapter.reset_robot(Pose([0.4, 0.2, 0.3], GRASP_DOWN), GRIPPER_MAX)
+    for target in (0.02, 0.0, 0.035):
+        for _ in range(10):
+            adapter.step([0, 0, 0, 0, 0, 0, target])
+        assert abs(adapter.state().robot.gripper_opening - target) < 2e-3, target
+    left, right = (adapter.state().robot.pad_poses[p].p for p in ("left", "right"))
+    assert np.linalg.norm(left - right) == pytest.approx(2 * 0.035, abs=3e-3)
+
+
+def test_delta_ee_moves_the_grasp_frame_by_the_command(adapter):
+    adapter.load_scene(block_scene())
+    start = Pose([0.45, 0.0, 0.25], GRASP_DOWN)
+    adapter.reset_robot(start, GRIPPER_MAX)
+    adapter.hold(3)
+    before = adapter.state().robot.ee_pose
+    for _ in range(5):
+        adapter.step([0.01, -0.005, 0.004, 0.0, 0.0, 0.05, GRIPPER_MAX])
+    adapter.hold(3)
+    after = adapter.state().robot.ee_pose
+    np.testing.assert_allclose(after.p - before.p, [0.05, -0.025, 0.02], atol=3e-3)
+    assert rotation_distance(before.q, after.q) == pytest.approx(0.25, abs=0.02)
+    # the rotation is about world z (a yaw): the approach axis stays pointing down
+    assert after.axis(2)[2] < -0.99
+
+
+def test_reset_robot_reaches_the_pose(adapter):
+    adapter.load_scene(block_scene())
+    target = Pose([0.55, -0.1, 0.2], GRASP_DOWN)
+    adapter.reset_robot(target, GRIPPER_MAX)
+    ee = adapter.state().robot.ee_pose
+    assert np.linalg.norm(ee.p - target.p) < 1e-4
+    assert rotation_distance(ee.q, target.q) < 1e-3
+
+
+def test_non_finite_or_misshapen_actions_are_refused(adapter):
+    adapter.load_scene(block_scene())
+    with pytest.raises(ValueError, match="non-finite"):
+        adapter.step([0, 0, np.nan, 0, 0, 0, 0.02])
+    with pytest.raises(ValueError, match="7 numbers"):
+        adapter.step([0, 0, 0])
+
+
+def test_tangential_motion_follows_an_object_dragged_along_the_pad(adapter):
+    """Lift a block held loosely: it slides towards the fingertips (+x of both pads)."""
+    grasp_block(adapter, opening=0.0185, steps=6)  # ~3 N: too little to hold 0.2 kg
+    adapter.step([0, 0, 0.02, 0, 0, 0, 0.0185])
+    adapter.step([0, 0, 0.02, 0, 0, 0, 0.0185])
+    moved = [c.tangential_motion for pad in ("left", "right") for c in adapter.contacts(pad)
+             if c.body == "block"]
+    assert moved, "the block left the pads entirely"
+    mean = np.mean(moved, axis=0)
+    assert mean[0] > 1e-3, f"pad-frame motion {mean} should point along +x (to the tip)"
+
+
+def test_bodies_are_reported_with_their_scene_names(adapter):
+    adapter.load_scene(block_scene())
+    state = adapter.state()
+    assert set(state.bodies) == {"table", "block"}
+    assert state.bodies["block"].pose.p[2] == pytest.approx(BLOCK_HALF, abs=2e-3)
+
+
+@pytest.mark.parametrize("camera", ["head", "wrist"])
+def test_cameras_return_images_of_the_asked_size(adapter, camera):
+    grasp_block(adapter)
+    img = adapter.render(camera, 64, 48)
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8
+    assert img.std() > 5.0, "image is blank"
+    with pytest.raises(ValueError, match="valid"):
+        adapter.render("ceiling", 8, 8)
+
+
+@pytest.mark.parametrize("task_name", TASKS.names())
+def test_seeds_reproduce_resets(adapter, task_name):
+    task = TASKS.get(task_name)()
+    a = (task.reset(adapter, 1_000_001), adapter.state().pose_vector())
+    b = (task.reset(adapter, 1_000_001), adapter.state().pose_vector())
+    c = (task.reset(adapter, 1_000_002), adapter.state().pose_vector())
+    assert a[0].params == b[0].params
+    np.testing.assert_array_equal(a[1], b[1])
+    assert a[0].params != c[0].params
