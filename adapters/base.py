@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from harness.geometry import Pose
+from harness.geometry import Pose, apply_delta_rotation
 from harness.scene import Scene
 from harness.types import ACTION_DIM, GRIPPER_MAX, PADS, Contact, SimState
 
@@ -87,13 +88,13 @@ class Snapshot:
         self.python_state = python_state
 
 
+_PAD_QUATS_IN_EE = {pad: Rotation.from_matrix(m).as_quat()
+                    for pad, m in PAD_ROTATIONS_IN_EE.items()}
+
+
 def pad_pose_from_ee(ee: Pose, opening: float, pad: str) -> Pose:
     """Pose of a pad's gel-surface frame, given the grasp frame and the finger opening."""
-    from scipy.spatial.transform import Rotation
-
-    local = Pose([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0],
-                 Rotation.from_matrix(PAD_ROTATIONS_IN_EE[pad]).as_quat())
-    return ee * local
+    return ee * Pose([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0], _PAD_QUATS_IN_EE[pad])
 
 
 def validate_action(action) -> np.ndarray:
@@ -180,8 +181,6 @@ class SimAdapter(ABC):
         """Execute one delta_ee action for one control period."""
         a = validate_action(action)
         ee = self.state().robot.ee_pose
-        from harness.geometry import apply_delta_rotation
-
         target = Pose(ee.p + a[:3], apply_delta_rotation(ee.q, a[3:6]))
         self.gripper_command = float(np.clip(a[6], 0.0, GRIPPER_MAX))
         self._remember_poses()
@@ -202,7 +201,7 @@ class SimAdapter(ABC):
         out = []
         for rc in self._raw_contacts(pad):
             p_local = inv_now.apply(rc.point)
-            n_local = inv_now.rotation.apply(rc.normal_out_of_pad)
+            n_local = inv_now.rotate(rc.normal_out_of_pad)
             motion = np.zeros(2)
             obj_now = self._body_pose_or_none(rc.body)
             obj_prev = self._prev_poses.get(rc.body)
@@ -212,7 +211,7 @@ class SimAdapter(ABC):
                 motion = (p_local - before)[:2]
             tf = None
             if rc.tangential_force is not None:
-                tf = inv_now.rotation.apply(rc.tangential_force)[:2]
+                tf = inv_now.rotate(rc.tangential_force)[:2]
             out.append(Contact(rc.body, p_local, n_local, max(0.0, rc.penetration),
                                max(0.0, rc.normal_force), motion, tf))
         return out

@@ -19,6 +19,57 @@ def _vec(x, n: int) -> np.ndarray:
     return a
 
 
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (x, y, z, w) quaternions: the rotation b, then a."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz])
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.array([-q[0], -q[1], -q[2], q[3]])
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (3,) or (N, 3) by unit quaternion q. Written out by hand: this is
+    the innermost loop of contact conversion, and np.cross costs ~20 us a call."""
+    v = np.asarray(v, dtype=float)
+    if v.ndim != 1:
+        return v @ quat_to_matrix(q).T
+    x, y, z, w = q
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.array([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def quat_from_rotvec(r: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        return np.array([0.5 * r[0], 0.5 * r[1], 0.5 * r[2], 1.0]) / np.sqrt(
+            1.0 + 0.25 * angle * angle)
+    axis = r / angle
+    return np.concatenate([axis * np.sin(angle / 2.0), [np.cos(angle / 2.0)]])
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    q = q if q[3] >= 0 else -q  # the shorter way round
+    s = float(np.linalg.norm(q[:3]))
+    if s < 1e-12:
+        return 2.0 * q[:3]
+    return q[:3] / s * (2.0 * np.arctan2(s, q[3]))
+
+
 @dataclass(frozen=True)
 class Pose:
     """A rigid transform: position p (m) and unit quaternion q (x, y, z, w)."""
@@ -45,19 +96,22 @@ class Pose:
 
     @property
     def matrix(self) -> np.ndarray:
-        return self.rotation.as_matrix()
+        return quat_to_matrix(self.q)
 
     def inv(self) -> "Pose":
-        r_inv = self.rotation.inv()
-        return Pose(-r_inv.apply(self.p), r_inv.as_quat())
+        qi = quat_conj(self.q)
+        return Pose(-quat_rotate(qi, self.p), qi)
 
     def __mul__(self, other: "Pose") -> "Pose":
-        r = self.rotation
-        return Pose(self.p + r.apply(other.p), (r * other.rotation).as_quat())
+        return Pose(self.p + quat_rotate(self.q, other.p), quat_mul(self.q, other.q))
 
     def apply(self, points) -> np.ndarray:
         """Transform points (3,) or (N, 3) from this frame to the parent frame."""
-        return self.rotation.apply(points) + self.p
+        return quat_rotate(self.q, np.asarray(points, dtype=float)) + self.p
+
+    def rotate(self, vectors) -> np.ndarray:
+        """Rotate (not translate) vectors (3,) or (N, 3) into the parent frame."""
+        return quat_rotate(self.q, np.asarray(vectors, dtype=float))
 
     def axis(self, i: int) -> np.ndarray:
         """Column i of the rotation matrix: this frame's x (0), y (1) or z (2) axis."""
@@ -82,11 +136,11 @@ def pose_error(a: Pose, b: Pose) -> tuple[float, float]:
 
 
 def apply_delta_rotation(q, drpy) -> np.ndarray:
-    """Compose a world-frame roll/pitch/yaw increment onto orientation q (delta_ee rule)."""
-    delta = Rotation.from_rotvec(_vec(drpy, 3))
-    return (delta * Rotation.from_quat(q)).as_quat()
+    """Compose a world-frame rotation-vector increment onto orientation q (the delta_ee
+    rule: droll, dpitch, dyaw are, to first order, increments about world x, y, z)."""
+    return quat_mul(quat_from_rotvec(_vec(drpy, 3)), _vec(q, 4))
 
 
 def rotation_delta(q_from, q_to) -> np.ndarray:
     """World-frame rotation vector taking q_from to q_to (inverse of apply_delta_rotation)."""
-    return (Rotation.from_quat(q_to) * Rotation.from_quat(q_from).inv()).as_rotvec()
+    return quat_to_rotvec(quat_mul(_vec(q_to, 4), quat_conj(_vec(q_from, 4))))

@@ -37,7 +37,7 @@ DEFAULT_ENGINE = {
     "solver_iterations": 50,
     "arm_position_gain": 0.3,
     "pad_friction": 1.0,  # PyBullet multiplies the two bodies' coefficients
-    "table_friction": 1.0,
+    "detailed_visuals": False,  # True: the 9 MB visual meshes (slower resets, see panda_urdf)
 }
 
 
@@ -53,7 +53,7 @@ class PyBulletAdapter(SimAdapter):
         self.engine = {**DEFAULT_ENGINE, **self.config.engine}
         self.substeps = int(round(self.engine["physics_hz"] / self.config.control_hz))
         self.client = pb.connect(pb.DIRECT)
-        self._urdf = panda_urdf_path()
+        self._urdf = panda_urdf_path(bool(self.engine["detailed_visuals"]))
         self.robot = -1
         self._bodies: dict[str, int] = {}  # scene name -> body id
         self._links: dict[str, tuple[int, int]] = {}  # "art/link" -> (body id, link index)

@@ -7,7 +7,10 @@ Changes to the shipped file, each for the tactile contract:
   sluggish and unstable under a force servo) is set to that of a small block;
 - the fingers' soft-contact block is dropped: friction and contact softness are set by
   the adapter from its config, so they are the same for every body;
-- mesh paths are made absolute, so the generated file can live outside pybullet_data.
+- mesh paths are made absolute, so the generated file can live outside pybullet_data;
+- by default the visuals are the (convex) collision meshes: the detailed visual meshes are
+  9 MB of OBJ that PyBullet re-parses at every episode's clean rebuild (60 ms against
+  10 ms), for camera images that a policy sees at 128 px anyway.
 """
 
 from __future__ import annotations
@@ -42,12 +45,14 @@ def _rewrite_finger(text: str, link: str, side_sign: float) -> str:
     return text[:start] + block + text[end:]
 
 
-def panda_urdf_path() -> str:
+def panda_urdf_path(detailed_visuals: bool = False) -> str:
     """Write (once per content) the tactile Panda URDF and return its path."""
     import pybullet_data
 
     src_dir = Path(pybullet_data.getDataPath()) / "franka_panda"
     text = (src_dir / "panda.urdf").read_text()
+    if not detailed_visuals:
+        text = text.replace("package://meshes/visual/", "package://meshes/collision/")
     text = text.replace("package://meshes/", f"{src_dir / 'meshes'}/")
     text = _rewrite_finger(text, "panda_leftfinger", +1.0)
     text = _rewrite_finger(text, "panda_rightfinger", -1.0)

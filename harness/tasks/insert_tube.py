@@ -180,7 +180,7 @@ class InsertTube(Task):
         hole = hole_frame(ep.params)
         pose = sim.state().bodies["tube"].pose
         tip = hole.inv().apply(self.tip(sim))
-        axis = hole.inv().rotation.apply(pose.axis(2))
+        axis = hole.inv().rotate(pose.axis(2))
         tilt = float(np.arccos(np.clip(-axis[2], -1.0, 1.0)))
         # lateral error of the tube axis where it crosses the entrance plane
         entrance = hole.inv().apply(pose.p)

@@ -85,7 +85,7 @@ class LiftCanScript(ScriptedPolicy):
         if gripper_command > self.grip + 1e-4:
             return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
         lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
-        believed = ee.rotation.apply(self.axis_in_ee)  # the can turning rigidly with the hand
+        believed = ee.rotate(self.axis_in_ee)  # the can turning rigidly with the hand
         axis = believed
         if self.sim is not None:
             axis = can_axis(self.sim)
@@ -170,7 +170,7 @@ class LiftCan(Task):
         the turn continues the grasp's pitch (60-80 deg, not 100-120)."""
         ee = sim.state().robot.ee_pose
         a = axis_world if axis_world @ ee.axis(2) >= 0 else -axis_world
-        return ee.rotation.inv().apply(a)
+        return ee.inv().rotate(a)
 
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
         force = 25.0  # N per pad: ~3.6x the load a 0.35 kg can puts on mu = 0.5
@@ -183,5 +183,5 @@ class LiftCan(Task):
         d_est = 0.05 + 0.4 * (d - 0.05) + rng.normal(0.0, 0.003)
         lying = np.array([0.0, 1.0, 0.0])  # it knows the can lies on its side, roughly
         lying = Rotation.from_euler("z", rng.normal(0.0, np.deg2rad(2.0))).apply(lying)
-        return LiftCanScript(self, ep, None, d_est, squeeze=0.010, lift_speed=0.02,
+        return LiftCanScript(self, ep, None, d_est, squeeze=0.009, lift_speed=0.02,
                              turn_speed=0.10, axis_in_ee=self._axis_in_ee(sim, lying))

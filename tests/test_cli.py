@@ -1,0 +1,101 @@
+"""The `harness` command end to end, as a user runs it (subprocesses, tiny budgets)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float = 300):
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    env.update(env_extra or {})
+    return subprocess.run([sys.executable, "-m", "harness.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("suite=univtak", "unknown suite 'univtak'; valid: univtac"),
+    ("method=vitarr", "unknown method 'vitarr'; valid: "),
+    ("sim=gazebo", "unknown sim 'gazebo'; valid: pybullet"),
+    ("tasks=[lift_cn]", "unknown task 'lift_cn'; valid: "),
+    ("episodes=-3", "episodes must be a positive integer, got -3"),
+    ("protocol=quick", "unknown protocol 'quick'; valid: full, smoke"),
+    ("executor.workers=0", "executor.workers must be a positive integer"),
+    ("nonsense=1", "Could not override 'nonsense'"),
+])
+def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, needle):
+    out = tmp_path / "out"
+    res = harness("run", override, f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert needle in res.stderr
+    assert not out.exists(), "a rejected run must not create its output folder or store"
+    assert not (tmp_path / "mlruns").exists()
+
+
+def test_unknown_command_lists_commands(tmp_path):
+    res = harness("fly", cwd=tmp_path)
+    assert res.returncode == 2 and "valid: run, list" in res.stderr
+
+
+def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
+    out = tmp_path / "out"
+    res = harness("run", "protocol=smoke", "episodes=2", "executor=serial", f"output_dir={out}",
+                  "run_name=smoke", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    summary_path = out / "smoke" / "summary.json"
+    assert f"summary: {summary_path}" in res.stdout
+    summary = json.loads(summary_path.read_text())
+    assert set(summary["tasks"]) == {"lift_can", "insert_tube"}
+    for stats in summary["tasks"].values():
+        assert stats["episodes"] == 2 and stats["num_errors"] == 0
+        assert 0 <= stats["success_ci_low"] <= stats["success_rate"] <= stats["success_ci_high"]
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("univtac")
+    runs = client.search_runs([exp.experiment_id])
+    parent = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId")]
+    assert len(parent) == 1 and len(children) == 2
+    p = parent[0]
+    assert p.info.run_id == summary["mlflow"]["parent_run_id"]
+    assert {p.data.tags[k] for k in ("suite", "method", "sim")} == {"univtac", "reference",
+                                                                     "pybullet"}
+    assert p.data.tags["git_commit"]
+    assert p.data.params["method.name"] == "reference" and "rollout.chunk_size" in p.data.params
+    assert p.data.metrics["eval/mean_success_rate"] == pytest.approx(summary["mean_success_rate"])
+    for c in children:
+        task = c.data.tags["task"]
+        m = c.data.metrics
+        assert m["eval/episodes"] == 2
+        assert m["eval/success_rate"] == pytest.approx(summary["tasks"][task]["success_rate"])
+        for key in ("eval/success_ci_low", "eval/success_ci_high", "eval/unsafe_rate",
+                    "eval/num_errors", "eval/seconds_per_episode", "eval/successes"):
+            assert key in m
+        names = {a.path for a in client.list_artifacts(c.info.run_id)}
+        assert {"episodes.csv", "episodes.json"} <= names
+    assert {a.path for a in client.list_artifacts(p.info.run_id)} >= {"config.json",
+                                                                      "summary.json"}
+
+
+def test_tracking_uri_comes_from_the_environment(tmp_path):
+    store = tmp_path / "elsewhere.db"
+    res = harness("run", "protocol=smoke", "episodes=1", "tasks=[lift_can]", "executor=serial",
+                  f"output_dir={tmp_path / 'out'}", cwd=tmp_path,
+                  env_extra={"MLFLOW_TRACKING_URI": f"sqlite:///{store}"})
+    assert res.returncode == 0, res.stderr
+    assert store.exists() and not (tmp_path / "out" / "mlflow.db").exists()
+
+
+def test_list_names_everything_that_can_be_chosen(tmp_path):
+    res = harness("list", cwd=tmp_path)
+    assert res.returncode == 0
+    assert "lift_can" in res.stdout and "reference" in res.stdout and "pybullet" in res.stdout

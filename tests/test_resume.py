@@ -1,0 +1,78 @@
+"""A run killed with SIGKILL mid-suite and resumed gives the same summary as an
+uninterrupted run, with no episode run twice and one MLflow child run per task."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tests.test_cli import harness
+
+ARGS = ["episodes=4", "executor=serial", "seed=3", "progress_bar=false"]
+COMPARED = ("episodes", "successes", "success_rate", "success_ci_low", "success_ci_high",
+            "unsafe", "num_errors", "stop_reasons", "mean_progress")
+
+
+def _episodes(path: Path) -> list[dict]:
+    rows = [json.loads(x) for x in path.read_text().splitlines()]
+    for r in rows:
+        r.pop("seconds")
+    return sorted(rows, key=lambda r: (r["task"], r["index"]))
+
+
+def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", *ARGS,
+                             f"output_dir={out}", "run_name=killed"], cwd=tmp_path, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = out / "killed" / "journal.jsonl"
+    deadline = time.time() + 240
+    while time.time() < deadline:  # kill once the first task is logged and the second begun
+        if journal.exists() and len(journal.read_text().splitlines()) >= 5:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = len(journal.read_text().splitlines())
+    assert 5 <= killed_at < 8, f"kill came too late to test anything ({killed_at} episodes)"
+
+    resumed = harness("run", "resume=killed", f"output_dir={out}", cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{killed_at} of 8 episodes already journaled" in resumed.stdout
+    clean = harness("run", *ARGS, f"output_dir={out}", "run_name=clean", cwd=tmp_path)
+    assert clean.returncode == 0, clean.stderr
+
+    a = json.loads((out / "killed" / "summary.json").read_text())
+    b = json.loads((out / "clean" / "summary.json").read_text())
+    for task in ("lift_can", "insert_tube"):
+        assert {k: a["tasks"][task][k] for k in COMPARED} == \
+               {k: b["tasks"][task][k] for k in COMPARED}
+    assert _episodes(out / "killed" / "journal.jsonl") == _episodes(out / "clean" /
+                                                                   "journal.jsonl")
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("univtac")
+    parent = a["mlflow"]["parent_run_id"]
+    children = client.search_runs([exp.experiment_id],
+                                  filter_string=f"tags.mlflow.parentRunId = '{parent}'")
+    assert sorted(c.data.tags["task"] for c in children) == ["insert_tube", "lift_can"]
+    assert client.get_run(parent).info.status == "FINISHED"
+
+
+def test_resume_refuses_changes_to_what_is_run(tmp_path):
+    out = tmp_path / "out"
+    first = harness("run", "episodes=1", "tasks=[lift_can]", "executor=serial",
+                    f"output_dir={out}", "run_name=r", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    res = harness("run", "resume=r", "method=expert", f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 2 and "cannot change: method" in res.stderr
+    missing = harness("run", "resume=nope", f"output_dir={out}", cwd=tmp_path)
+    assert missing.returncode == 2 and "runs under" in missing.stderr and "r" in missing.stderr
