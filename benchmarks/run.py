@@ -16,6 +16,7 @@ import json
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from adapters.pybullet.adapter import PyBulletAdapter
 from harness import executors
@@ -72,6 +73,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
+    threadpool_limits(1)  # as in every harness worker (see harness/worker.py)
 
     out: dict[str, float] = {"raw_adapter_steps_per_s": raw_adapter_steps_per_second(args.steps)}
     for task in ("lift_can", "insert_tube"):

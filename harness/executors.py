@@ -45,16 +45,9 @@ def run_serial(spec: WorkerSpec, episodes: Iterable[EpisodeSpec]) -> Iterator[Ep
         worker.close()
 
 
-# One BLAS thread per worker: the workers are the parallelism. OpenBLAS's default of one
-# thread per core made 2 workers slower than 1 (measured: 5.1 vs 6.1 episodes/s).
-WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
 def run_processes(spec: WorkerSpec, episodes: Iterable[EpisodeSpec],
                   workers: int) -> Iterator[EpisodeRecord]:
     todo = list(episodes)
-    for key, value in WORKER_ENV.items():  # inherited by the spawned workers
-        os.environ.setdefault(key, value)
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(spec,)) as pool:

@@ -124,7 +124,7 @@ def resolve_resume(output_dir: Path, resume: str) -> Path:
     for c in candidates:
         if (c / "run.json").is_file():
             return c
-    known = sorted(p.parent.name for p in output_dir.glob("*/run.json")) if output_dir.is_dir() else []
+    known = sorted(p.parent.name for p in output_dir.glob("*/run.json"))
     raise ConfigError(f"resume={resume!r}: no run.json there; runs under {output_dir}: "
                       f"{', '.join(known) or 'none'}")
 

@@ -9,7 +9,7 @@ Units: metres, kilograms, radians. The table top is the plane z = 0 (tasks add t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import Literal
 
 from harness.geometry import Pose
 
@@ -48,7 +48,7 @@ class Mesh:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
-Geometry = Union[Box, Cylinder, Capsule, Sphere, Mesh]
+Geometry = Box | Cylinder | Capsule | Sphere | Mesh
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from threadpoolctl import threadpool_limits
+
 from adapters import ADAPTERS
 from adapters.base import AdapterConfig
 from harness.rollout import RolloutConfig, run_episode
@@ -35,6 +37,10 @@ class EpisodeSpec:
 
 class EpisodeWorker:
     def __init__(self, spec: WorkerSpec) -> None:
+        # One BLAS thread per worker: workers are the parallelism, and episodes only do
+        # small matrix work. OpenBLAS's default (a thread per core, spinning) made two
+        # workers slower than one (measured: 5.1 vs 6.1 episodes/s on 2 cores).
+        threadpool_limits(1)
         self.spec = spec
         adapter_cls = ADAPTERS.get(spec.sim)
         self.sim = adapter_cls(AdapterConfig(control_hz=spec.control_hz, engine=dict(spec.engine)))

@@ -28,7 +28,7 @@ class Method(ABC):
     def __init__(self, **config: Any) -> None:
         self.config = config
 
-    def begin_episode(self, task: "Task", ep: "Episode", sim: "SimAdapter") -> None:
+    def begin_episode(self, task: "Task", ep: "Episode", sim: "SimAdapter") -> None:  # noqa: B027
         """Called after the hand-over. `sim` is for privileged methods only."""
 
     @abstractmethod

@@ -326,7 +326,8 @@ class PyBulletAdapter(SimAdapter):
         if camera not in CAMERAS:
             raise ValueError(f"unknown camera {camera!r}; valid: {list(CAMERAS)}")
         if camera == "head":
-            eye, target, up, fov = self._head.eye, self._head.target, self._head.up, self._head.fov_deg
+            h = self._head
+            eye, target, up, fov = h.eye, h.target, h.up, h.fov_deg
         else:
             ee = self.state().robot.ee_pose
             eye = ee.apply([0.08, 0.0, -0.10]).tolist()

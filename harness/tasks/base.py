@@ -20,7 +20,7 @@ import numpy as np
 
 from adapters.base import SimAdapter
 from harness.geometry import Pose, apply_delta_rotation, rotation_delta
-from harness.scene import Box, Body, Scene, Shape
+from harness.scene import Body, Box, Scene, Shape
 from harness.types import GRIPPER_MAX
 
 TABLE = Body("table", (Shape(Box((0.45, 0.6, 0.02)), rgba=(0.55, 0.45, 0.35, 1.0)),),

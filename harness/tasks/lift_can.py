@@ -1,13 +1,15 @@
 """lift_can: grasp a can lying on the table, lift it and turn it upright in the hand.
 
 Description:
-    A can of 4, 5 or 6 cm diameter lies on its side (axis along y). The pre-phase places the open gripper
-    around its middle (pitched about the grasp axis) and closes to light contact. The policy
+    A can of 4, 5 or 6 cm diameter lies on its side (axis along y). The pre-phase places the
+    open gripper around its middle (pitched about the grasp axis) and closes to light
+    contact. The policy
     must choose the grip (aperture command, hence force), lift the can and turn it upright
     by rotating about the grasp axis, without letting it pivot or slide out of the pads.
 Randomisations:
     diameter uniform in {4, 5, 6} cm; x +-2 cm, y +-5 cm; grasp pitch -30..-10 deg about the
-    grasp axis (in the grasp frame); grasp point offset +-2 cm along the can axis (the pre-phase's own aim error).
+    grasp axis (in the grasp frame); grasp point offset +-2 cm along the can axis (the
+    pre-phase's own aim error).
 Success conditions:
     can axis . z > 0.99 (either end up), can centre 6 cm or more above the table, held by
     both pads, in-hand slip under 5 cm. Unsafe: slip > 5 cm, can dropped, press > 8 mm.
@@ -27,8 +29,8 @@ from scipy.spatial.transform import Rotation
 from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Cylinder, Scene, Shape
 from harness.scene import Body as SceneBody
+from harness.scene import Cylinder, Scene, Shape
 from harness.tasks.base import TABLE, Episode, Task, move_towards, scripted_servo
 from harness.types import GRIPPER_MAX, Observation
 

@@ -1,0 +1,27 @@
+# The front door's commands (see README.md). Each installs what it needs first, so on a
+# fresh machine `make run` and `make test` are all the set-up there is.
+PYTHON ?= python3
+PIP_FLAGS ?= --quiet --disable-pip-version-check
+
+.PHONY: install run smoke test lint bench ui
+
+install:
+	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test]'
+
+run: install            ## the main job: the univtac suite, frozen reference, PyBullet
+	harness run suite=univtac method=reference
+
+smoke: install          ## a few episodes per task, end to end
+	harness run suite=univtac method=reference protocol=smoke
+
+lint: install
+	$(PYTHON) -m ruff check .
+
+test: lint              ## what CI runs
+	$(PYTHON) -m pytest -q
+
+bench: install          ## speed figures (benchmarks/run.py)
+	$(PYTHON) -m benchmarks.run
+
+ui: install             ## MLflow UI on the local store
+	harness ui
