@@ -51,11 +51,34 @@ class Mesh:
 Geometry = Box | Cylinder | Capsule | Sphere | Mesh
 
 
+def volume(g: Geometry) -> float:
+    """Volume (m^3) of a primitive; meshes count as 1 (their centroid is their origin)."""
+    import math
+
+    if isinstance(g, Box):
+        return 8.0 * g.half_extents[0] * g.half_extents[1] * g.half_extents[2]
+    if isinstance(g, Cylinder):
+        return math.pi * g.radius ** 2 * g.length
+    if isinstance(g, Capsule):
+        return math.pi * g.radius ** 2 * g.length + 4.0 / 3.0 * math.pi * g.radius ** 3
+    if isinstance(g, Sphere):
+        return 4.0 / 3.0 * math.pi * g.radius ** 3
+    return 1.0
+
+
 @dataclass(frozen=True)
 class Shape:
     geometry: Geometry
     local_pose: Pose = field(default_factory=Pose)
     rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
+
+
+def centre_of_mass(shapes: "tuple[Shape, ...]") -> tuple[float, float, float]:
+    """Volume-weighted centroid of shapes (uniform density), in the owner's frame."""
+    vols = [volume(s.geometry) for s in shapes]
+    total = sum(vols)
+    return tuple(sum(v * float(s.local_pose.p[i]) for v, s in zip(vols, shapes)) / total
+                 for i in range(3))  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -92,7 +115,8 @@ class Body:
 
 @dataclass(frozen=True)
 class Link:
-    """One moving link of an articulated object, attached by a joint to its parent."""
+    """One moving link of an articulated object, attached by a joint to its parent. Its
+    centre of mass is the centroid of its shapes (uniform density)."""
 
     name: str
     shapes: tuple[Shape, ...]

@@ -20,7 +20,18 @@ from adapters.base import (
 )
 from adapters.pybullet.panda_urdf import panda_urdf_path
 from harness.geometry import Pose, rotation_delta
-from harness.scene import Articulation, Body, Box, Capsule, Cylinder, Mesh, Scene, Shape, Sphere
+from harness.scene import (
+    Articulation,
+    Body,
+    Box,
+    Capsule,
+    Cylinder,
+    Mesh,
+    Scene,
+    Shape,
+    Sphere,
+    centre_of_mass,
+)
 from harness.types import CAMERAS, BodyState, RobotState, SimState
 
 ARM_JOINTS = list(range(7))
@@ -173,7 +184,7 @@ class PyBulletAdapter(SimAdapter):
             basePosition=art.pose.p.tolist(), baseOrientation=art.pose.q.tolist(),
             linkMasses=masses, linkCollisionShapeIndices=cols, linkVisualShapeIndices=viss,
             linkPositions=poss, linkOrientations=orns,
-            linkInertialFramePositions=[[0, 0, 0]] * n,
+            linkInertialFramePositions=[list(centre_of_mass(link.shapes)) for link in art.links],
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
             linkParentIndices=parents, linkJointTypes=types, linkJointAxis=axes,
             physicsClientId=c)
@@ -306,7 +317,9 @@ class PyBulletAdapter(SimAdapter):
             body = self._names.get((p[2], p[4]), "robot")
             point = 0.5 * (np.array(p[5]) + np.array(p[6]))
             normal_out = -np.array(p[7])  # PyBullet's normal points from B to A (the pad)
-            friction = p[10] * np.array(p[11]) + p[12] * np.array(p[13])
+            # PyBullet's lateral friction directions give the force on the pad (body A);
+            # the contract reports the force on the object, hence the minus.
+            friction = -(p[10] * np.array(p[11]) + p[12] * np.array(p[13]))
             out.append(RawContact(body, point, normal_out, -float(p[8]), float(p[9]), friction))
         return out
 

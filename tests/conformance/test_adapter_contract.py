@@ -153,3 +153,67 @@ def test_seeds_reproduce_resets(adapter, task_name):
     assert a[0].params == b[0].params
     np.testing.assert_array_equal(a[1], b[1])
     assert a[0].params != c[0].params
+
+
+def test_tangential_forces_hold_up_a_lifted_object(adapter):
+    """Force on the object by the pads (where the engine reports it): summed in the world,
+    the friction of a still, lifted block balances its weight."""
+    grasp_block(adapter)
+    for _ in range(5):
+        adapter.step([0, 0, 0.01, 0, 0, 0, 0.01])
+    adapter.hold(5)
+    state = adapter.state()
+    contacts = [(pad, c) for pad in ("left", "right") for c in adapter.contacts(pad)]
+    if any(c.tangential_force is None for _, c in contacts):
+        pytest.skip(f"{adapter.name} reports normal forces only")
+    total = np.zeros(3)
+    for pad, c in contacts:
+        total += state.robot.pad_poses[pad].rotate([*c.tangential_force, 0.0])
+    weight = 0.2 * 9.81
+    assert total[2] == pytest.approx(weight, rel=0.15)
+    assert np.linalg.norm(total[:2]) < 0.2 * weight
+
+
+def test_articulated_joint_limits_and_friction(adapter):
+    """A lever on a revolute joint: without friction gravity swings it to its limit; with
+    enough joint friction it stays where it was built."""
+    from harness.scene import Articulation, Link, Scene, Shape
+    from harness.scene import Box as B
+    from harness.tasks.base import TABLE
+
+    def lever(friction: float) -> Scene:
+        arm = Link("arm", (Shape(B((0.08, 0.01, 0.01)), Pose([0.08, 0.0, 0.0])),), mass=0.2,
+                   parent="base", joint_type="revolute", joint_pose=Pose([0.0, 0.0, 0.0]),
+                   axis=(0.0, 1.0, 0.0), limits=(-0.5, 0.5), friction=friction)
+        post = Articulation("lever", (Shape(B((0.01, 0.01, 0.1)), Pose([0, 0, -0.1])),),
+                            Pose([0.5, 0.3, 0.25]), (arm,))
+        return Scene(bodies=(TABLE,), articulations=(post,))
+
+    adapter.load_scene(lever(friction=0.0))
+    adapter.reset_robot(Pose([0.3, -0.2, 0.4], GRASP_DOWN), GRIPPER_MAX)
+    adapter.hold(20)
+    q = adapter.state().joints["lever/arm"]
+    assert q == pytest.approx(0.5, abs=0.03), f"free lever should fall to its limit, q={q}"
+    adapter.load_scene(lever(friction=5.0))
+    adapter.reset_robot(Pose([0.3, -0.2, 0.4], GRASP_DOWN), GRIPPER_MAX)
+    adapter.hold(20)
+    assert abs(adapter.state().joints["lever/arm"]) < 0.01
+    assert "lever/arm" in adapter.state().bodies  # links are bodies for contacts and poses
+
+
+def test_mesh_bodies_collide(adapter, tmp_path):
+    """A mesh the project writes itself (an 8-vertex box) rests on the table."""
+    from harness.scene import Body, Mesh, Scene, Shape
+    from harness.tasks.base import TABLE
+
+    h = 0.02
+    verts = [(x, y, z) for x in (-h, h) for y in (-h, h) for z in (-h, h)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    obj = tmp_path / "box.obj"
+    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts) +
+                   "".join("f " + " ".join(map(str, f)) + "\n" for f in faces))
+    body = Body("mesh", (Shape(Mesh(str(obj))),), Pose([0.5, 0.0, 0.1]), mass=0.1)
+    adapter.load_scene(Scene(bodies=(TABLE, body)))
+    adapter.reset_robot(Pose([0.3, -0.2, 0.4], GRASP_DOWN), GRIPPER_MAX)
+    adapter.hold(20)
+    assert adapter.state().bodies["mesh"].pose.p[2] == pytest.approx(h, abs=3e-3)
