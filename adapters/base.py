@@ -117,6 +117,10 @@ class SimAdapter(ABC):
         self.gripper_command = GRIPPER_MAX
         self._scene: Scene | None = None
         self._prev_poses: dict[str, Pose] = {}
+        # Readings of the current engine state (state, contacts): tasks, safety checks and
+        # observations all read them every step. Anything that changes the engine state
+        # must call _invalidate().
+        self._cache: dict[str, Any] = {}
 
     # ----------------------------------------------------------------- engine hooks
     @abstractmethod
@@ -146,7 +150,8 @@ class SimAdapter(ABC):
         """Arm joint positions that put the grasp frame at ee_pose (from the rest pose)."""
 
     @abstractmethod
-    def state(self) -> SimState: ...
+    def _read_state(self) -> SimState:
+        """Read every pose, velocity and joint position from the engine."""
 
     @abstractmethod
     def set_body_pose(self, name: str, pose: Pose) -> None:
@@ -162,7 +167,15 @@ class SimAdapter(ABC):
     def release(self, snapshot: Snapshot) -> None:  # noqa: B027 - optional hook
         """Free a snapshot's engine-side memory."""
 
+    def _invalidate(self) -> None:
+        self._cache.clear()
+
     # -------------------------------------------------------------- the contract
+    def state(self) -> SimState:
+        if "state" not in self._cache:
+            self._cache["state"] = self._read_state()
+        return self._cache["state"]
+
     def load_scene(self, scene: Scene) -> None:
         """Start from a clean engine (so an episode never depends on the previous one)."""
         self._scene = scene
@@ -195,6 +208,12 @@ class SimAdapter(ABC):
     def contacts(self, pad: str) -> list[Contact]:
         if pad not in PADS:
             raise ValueError(f"unknown pad {pad!r}; valid: {list(PADS)}")
+        key = f"contacts:{pad}"
+        if key not in self._cache:
+            self._cache[key] = self._convert_contacts(pad)
+        return list(self._cache[key])
+
+    def _convert_contacts(self, pad: str) -> list[Contact]:
         pad_now = self.state().robot.pad_poses[pad]
         pad_prev = self._prev_poses.get(f"pad:{pad}", pad_now)
         inv_now, inv_prev = pad_now.inv(), pad_prev.inv()
@@ -223,6 +242,7 @@ class SimAdapter(ABC):
 
     def restore(self, snapshot: Snapshot) -> None:
         self._engine_restore(snapshot.engine_state)
+        self._invalidate()
         self.step_count = snapshot.python_state["step_count"]
         self.gripper_command = snapshot.python_state["gripper_command"]
         self._prev_poses = dict(snapshot.python_state["prev_poses"])

@@ -26,18 +26,25 @@ class ChunkPolicy(ABC):
 
 
 class ScriptedPolicy(ChunkPolicy):
+    """`update` reads the decision's observation (and, for a privileged expert, the world)
+    once; `rule` is then a pure function of the predicted robot state, rolled forward."""
+
     def __init__(self, chunk_size: int = 8) -> None:
         self.chunk_size = chunk_size
 
+    def update(self, obs: Observation) -> None:  # noqa: B027 - optional hook
+        """Refresh what the policy knows, once per decision."""
+
     @abstractmethod
-    def rule(self, ee: Pose, gripper_command: float, obs: Observation) -> np.ndarray:
+    def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         """One delta_ee action from the (predicted) grasp pose and gripper command."""
 
     def act(self, obs: Observation) -> np.ndarray:
+        self.update(obs)
         ee, grip = obs.robot.ee_pose, obs.robot.gripper_command
         chunk = np.zeros((self.chunk_size, 7))
         for k in range(self.chunk_size):
-            a = np.asarray(self.rule(ee, grip, obs), dtype=float)
+            a = np.asarray(self.rule(ee, grip), dtype=float)
             chunk[k] = a
             ee, grip = predict(ee, a), float(np.clip(a[6], 0.0, GRIPPER_MAX))
         return chunk

@@ -70,7 +70,6 @@ class PyBulletAdapter(SimAdapter):
         self._links: dict[str, tuple[int, int]] = {}  # "art/link" -> (body id, link index)
         self._names: dict[tuple[int, int], str] = {}  # (body id, link index) -> scene name
         self._head = None
-        self._state_cache: tuple[int, SimState] | None = None
 
     # ------------------------------------------------------------------ build
     def _build(self, scene: Scene) -> None:
@@ -95,7 +94,7 @@ class PyBulletAdapter(SimAdapter):
         for art in scene.articulations:
             self._make_articulation(art)
         self._head = scene.head_camera
-        self._state_cache = None
+        self._invalidate()
         self._set_robot(ARM_REST, self.gripper_command)
 
     def _shape_args(self, shape: Shape, visual: bool) -> dict:
@@ -210,7 +209,7 @@ class PyBulletAdapter(SimAdapter):
             pb.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=c)
         for j in FINGER_JOINTS:
             pb.resetJointState(self.robot, j, float(opening), 0.0, physicsClientId=c)
-        self._state_cache = None
+        self._invalidate()
 
     def ik(self, ee_pose: Pose) -> np.ndarray:
         """Iterated differential IK from the rest pose (teleports the arm while solving,
@@ -226,7 +225,7 @@ class PyBulletAdapter(SimAdapter):
                 break
             q = np.clip(q + self._dls_step(q, err), ARM_LOWER, ARM_UPPER)
         self._teleport_arm(np.array(saved))
-        self._state_cache = None
+        self._invalidate()
         return q
 
     def _teleport_arm(self, q: np.ndarray) -> None:
@@ -268,12 +267,10 @@ class PyBulletAdapter(SimAdapter):
             pb.setJointMotorControlArray(self.robot, FINGER_JOINTS, pb.TORQUE_CONTROL,
                                          forces=forces, physicsClientId=c)
             pb.stepSimulation(physicsClientId=c)
-        self._state_cache = None
+        self._invalidate()
 
     # ------------------------------------------------------------------ state
-    def state(self) -> SimState:
-        if self._state_cache is not None and self._state_cache[0] == self.step_count:
-            return self._state_cache[1]
+    def _read_state(self) -> SimState:
         c = self.client
         js = pb.getJointStates(self.robot, ARM_JOINTS + list(FINGER_JOINTS), physicsClientId=c)
         ls = pb.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True,
@@ -295,9 +292,7 @@ class PyBulletAdapter(SimAdapter):
             ls_i = pb.getLinkState(bid, i, computeLinkVelocity=1, computeForwardKinematics=True,
                                    physicsClientId=c)
             bodies[key] = BodyState(Pose(ls_i[4], ls_i[5]), np.array(ls_i[6]), np.array(ls_i[7]))
-        s = SimState(self.step_count, robot, bodies, joints)
-        self._state_cache = (self.step_count, s)
-        return s
+        return SimState(self.step_count, robot, bodies, joints)
 
     def set_body_pose(self, name: str, pose: Pose) -> None:
         if name not in self._bodies:
@@ -306,7 +301,7 @@ class PyBulletAdapter(SimAdapter):
         pb.resetBasePositionAndOrientation(self._bodies[name], pose.p.tolist(), pose.q.tolist(),
                                            physicsClientId=c)
         pb.resetBaseVelocity(self._bodies[name], [0, 0, 0], [0, 0, 0], physicsClientId=c)
-        self._state_cache = None
+        self._invalidate()
         self._remember_poses()
 
     def _raw_contacts(self, pad: str) -> list[RawContact]:
@@ -329,7 +324,7 @@ class PyBulletAdapter(SimAdapter):
 
     def _engine_restore(self, state: Any) -> None:
         pb.restoreState(stateId=state, physicsClientId=self.client)
-        self._state_cache = None
+        self._invalidate()
 
     def release(self, snapshot) -> None:
         pb.removeState(snapshot.engine_state, physicsClientId=self.client)

@@ -99,29 +99,33 @@ class InsertTubeScript(ScriptedPolicy):
         super().__init__(chunk_size)
         self.task, self.ep, self.sim, self.hole, self.speed = task, ep, sim, hole, speed
         self.grip = ep.data["grip"]
-        self.best_depth, self.stalled = -1.0, 0
+        self.tip_in_ee = np.array([0.0, 0.0, TIP_IN_EE])  # reference: as grasped, nominally
+        self.best_depth, self.stalled, self.backing_off = -1.0, 0, False
 
-    def _tip_in_hole(self, ee: Pose) -> np.ndarray:
-        if self.sim is not None:
-            return self.hole.inv().apply(self.task.tip(self.sim))
-        return self.hole.inv().apply(ee.apply([0.0, 0.0, TIP_IN_EE]))
+    def update(self, obs: Observation) -> None:
+        if self.sim is None:
+            return
+        # privileged: the tube's real tip in the hand, and whether it is still advancing
+        self.tip_in_ee = obs.robot.ee_pose.inv().apply(self.task.tip(self.sim))
+        depth = -self.hole.inv().apply(self.task.tip(self.sim))[2]
+        self.stalled = self.stalled + 1 if depth < self.best_depth + 5e-4 else 0
+        self.best_depth = max(self.best_depth, depth)
+        if self.stalled > 3 and depth < 0.005:  # jammed on the rim: back off, re-centre
+            self.backing_off, self.stalled = True, -6
+        elif self.stalled == 0:
+            self.backing_off = False
 
-    def rule(self, ee: Pose, gripper_command: float, obs: Observation) -> np.ndarray:
+    def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if gripper_command > self.grip + 1e-4:
             return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
-        tip = self._tip_in_hole(ee) if ee is obs.robot.ee_pose else (
-            self.hole.inv().apply(ee.apply([0.0, 0.0, TIP_IN_EE])))
+        tip = self.hole.inv().apply(ee.apply(self.tip_in_ee))
         lateral = np.linalg.norm(tip[:2])
         depth = -tip[2]
-        if self.sim is not None and ee is obs.robot.ee_pose:
-            self.stalled = self.stalled + 1 if depth < self.best_depth + 5e-4 else 0
-            self.best_depth = max(self.best_depth, depth)
         goal = np.array([0.0, 0.0, min(tip[2], APPROACH_HEIGHT)])
         if lateral < 5e-4 or depth > 0.002:
             goal = np.array([0.0, 0.0, max(-TARGET_DEPTH, tip[2] - self.speed)])
-        if self.stalled > 3 and depth < 0.005:  # jammed on the rim: back off, re-centre
+        if self.backing_off:
             goal = np.array([0.0, 0.0, APPROACH_HEIGHT])
-            self.stalled = -6
         # Shift the grasp frame by the same displacement as the tip needs.
         target_ee = ee_for_tip(self.hole, goal)
         correction = self.hole.apply(goal) - self.hole.apply(tip)

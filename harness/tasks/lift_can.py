@@ -74,24 +74,27 @@ class LiftCanScript(ScriptedPolicy):
         self.task, self.ep, self.sim = task, ep, sim
         self.grip = max(0.0, diameter / 2.0 - squeeze)
         self.lift_speed, self.turn_speed = lift_speed, turn_speed
-        self.axis_in_ee = axis_in_ee
+        self.axis_in_ee = axis_in_ee  # the reference's belief: the can turns with the hand
         self.start = None
 
-    def rule(self, ee: Pose, gripper_command: float, obs: Observation) -> np.ndarray:
+    def update(self, obs: Observation) -> None:
         if self.start is None:
             self.start = obs.robot.ee_pose.p.copy()
-        if self.sim is not None:  # privileged: watch the can in the hand, tighten on slip
-            slip = self.task.slip(self.sim, self.ep)
-            if slip > 0.002:
-                self.grip = max(0.0, self.grip - 0.0005)
+        if self.sim is None:
+            return
+        # privileged: where the can's axis really is in the hand; tighten on slip
+        axis = can_axis(self.sim)
+        ee = obs.robot.ee_pose
+        axis = axis if axis @ ee.rotate(self.axis_in_ee) >= 0 else -axis
+        self.axis_in_ee = ee.inv().rotate(axis)
+        if self.task.slip(self.sim, self.ep) > 0.002:
+            self.grip = max(0.0, self.grip - 0.0005)
+
+    def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if gripper_command > self.grip + 1e-4:
             return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
         lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
-        believed = ee.rotate(self.axis_in_ee)  # the can turning rigidly with the hand
-        axis = believed
-        if self.sim is not None:
-            axis = can_axis(self.sim)
-            axis = axis if axis @ believed >= 0 else -axis
+        axis = ee.rotate(self.axis_in_ee)
         target = upright_target(Pose(lift_to, ee.q), axis)
         if ee.p[2] < lift_to[2] - 0.01:
             target = Pose(lift_to, ee.q)  # lift first, then turn
