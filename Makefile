@@ -6,6 +6,7 @@ PIP_FLAGS ?= --quiet --disable-pip-version-check
 .PHONY: install run smoke test lint bench ui
 
 install:
+	bash scripts/install-vulkan.sh
 	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test]'
 
 run: install            ## the main job: the univtac suite, frozen reference, PyBullet

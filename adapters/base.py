@@ -97,6 +97,23 @@ def pad_pose_from_ee(ee: Pose, opening: float, pad: str) -> Pose:
     return ee * Pose([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0], _PAD_QUATS_IN_EE[pad])
 
 
+# The Panda's joint limits and the rest posture every adapter's IK pulls towards.
+ARM_REST = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
+ARM_LOWER = np.array([-2.9671, -1.8326, -2.9671, -3.0718, -2.9671, -0.0175, -2.9671])
+ARM_UPPER = np.array([2.9671, 1.8326, 2.9671, -0.0698, 2.9671, 3.7525, 2.9671])
+GRASP_IN_HAND = 0.105  # the grasp point (between the pads) down the hand's z axis
+
+
+def dls_joint_step(jac: np.ndarray, err: np.ndarray, q: np.ndarray,
+                   null_gain: float = 0.05, damping: float = 1e-2) -> np.ndarray:
+    """Damped-least-squares joint step for a 6D world-frame pose error (translation, then
+    rotation vector), with a weak pull towards ARM_REST in the null space (keeps the
+    redundant elbow tidy). The one arm-control law every adapter uses."""
+    pinv = jac.T @ np.linalg.inv(jac @ jac.T + damping ** 2 * np.eye(6))
+    null = (np.eye(7) - pinv @ jac) @ (null_gain * (ARM_REST - q))
+    return pinv @ err + null
+
+
 def validate_action(action) -> np.ndarray:
     a = np.asarray(action, dtype=float).reshape(-1)
     if a.shape != (ACTION_DIM,):

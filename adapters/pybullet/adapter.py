@@ -7,18 +7,23 @@ in-memory saveState/restoreState, which is exact in PyBullet (contact caches inc
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pybullet as pb
 
 from adapters.base import (
+    ARM_LOWER,
+    ARM_REST,
+    ARM_UPPER,
     AdapterConfig,
     RawContact,
     SimAdapter,
+    dls_joint_step,
     pad_pose_from_ee,
 )
-from adapters.pybullet.panda_urdf import panda_urdf_path
+from adapters.panda_model import tactile_panda_urdf
 from harness.geometry import Pose, rotation_delta
 from harness.scene import (
     Articulation,
@@ -38,9 +43,6 @@ ARM_JOINTS = list(range(7))
 FINGER_JOINTS = (9, 10)  # left, right
 EE_LINK = 11
 PAD_LINKS = {"left": 9, "right": 10}
-ARM_REST = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
-ARM_LOWER = np.array([-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671])
-ARM_UPPER = np.array([2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671])
 ARM_EFFORT = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 
 DEFAULT_ENGINE = {
@@ -50,6 +52,17 @@ DEFAULT_ENGINE = {
     "pad_friction": 1.0,  # PyBullet multiplies the two bodies' coefficients
     "detailed_visuals": False,  # True: the 9 MB visual meshes (slower resets, see panda_urdf)
 }
+
+
+def pybullet_panda_urdf(detailed_visuals: bool) -> str:
+    """From pybullet_data's Panda. Its visuals default to the convex collision meshes: the
+    detailed visual meshes are 9 MB of OBJ that PyBullet re-parses at every episode's clean
+    rebuild (60 ms against 10 ms), for images a policy sees at 128 px anyway."""
+    import pybullet_data
+
+    return tactile_panda_urdf(Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf",
+                              "package://meshes/", "pybullet",
+                              visual_from_collision=not detailed_visuals)
 
 
 class PyBulletAdapter(SimAdapter):
@@ -64,7 +77,7 @@ class PyBulletAdapter(SimAdapter):
         self.engine = {**DEFAULT_ENGINE, **self.config.engine}
         self.substeps = int(round(self.engine["physics_hz"] / self.config.control_hz))
         self.client = pb.connect(pb.DIRECT)
-        self._urdf = panda_urdf_path(bool(self.engine["detailed_visuals"]))
+        self._urdf = pybullet_panda_urdf(bool(self.engine["detailed_visuals"]))
         self.robot = -1
         self._bodies: dict[str, int] = {}  # scene name -> body id
         self._links: dict[str, tuple[int, int]] = {}  # "art/link" -> (body id, link index)
@@ -237,18 +250,14 @@ class PyBulletAdapter(SimAdapter):
                              physicsClientId=self.client)
         return Pose(ls[4], ls[5])
 
-    def _dls_step(self, q: np.ndarray, err: np.ndarray, null_gain: float = 0.05) -> np.ndarray:
-        """Damped-least-squares joint step for a 6D pose error (world frame), with a weak
-        pull towards the rest pose in the null space (keeps the redundant elbow tidy)."""
+    def _dls_step(self, q: np.ndarray, err: np.ndarray) -> np.ndarray:
         c = self.client
         fingers = [pb.getJointState(self.robot, j, physicsClientId=c)[0] for j in FINGER_JOINTS]
         zeros = [0.0] * 9
         lin, ang = pb.calculateJacobian(self.robot, EE_LINK, [0.0, 0.0, 0.0],
                                         list(q) + fingers, zeros, zeros, physicsClientId=c)
         jac = np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
-        pinv = jac.T @ np.linalg.inv(jac @ jac.T + 1e-4 * np.eye(6))
-        null = (np.eye(7) - pinv @ jac) @ (null_gain * (ARM_REST - q))
-        return pinv @ err + null
+        return dls_joint_step(jac, err, q)
 
     def _drive(self, ee_target: Pose) -> None:
         c = self.client

@@ -15,7 +15,7 @@ from harness.types import GRIPPER_MAX
 from tests.conftest import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block
 
 # Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
-RESTORE_TOLERANCE = {"pybullet": 1e-9}
+RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4}
 
 
 def _lift_actions(n: int = 20) -> list[np.ndarray]:
@@ -117,9 +117,8 @@ def test_non_finite_or_misshapen_actions_are_refused(adapter):
 
 def test_tangential_motion_follows_an_object_dragged_along_the_pad(adapter):
     """Lift a block held loosely: it slides towards the fingertips (+x of both pads)."""
-    grasp_block(adapter, opening=0.0185, steps=6)  # ~3 N: too little to hold 0.2 kg
-    adapter.step([0, 0, 0.02, 0, 0, 0, 0.0185])
-    adapter.step([0, 0, 0.02, 0, 0, 0, 0.0185])
+    grasp_block(adapter, opening=0.0197, steps=6)  # ~0.6 N a pad: mu 0.8 cannot hold 0.2 kg
+    adapter.step([0, 0, 0.01, 0, 0, 0, 0.0197])
     moved = [c.tangential_motion for pad in ("left", "right") for c in adapter.contacts(pad)
              if c.body == "block"]
     assert moved, "the block left the pads entirely"
