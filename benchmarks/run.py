@@ -18,13 +18,13 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from adapters.checks import grasp_block
 from adapters.pybullet.adapter import PyBulletAdapter
 from harness import executors
 from harness.rollout import run_episode
 from harness.tasks import TASKS
 from harness.worker import EpisodeSpec, WorkerSpec
 from methods.reference import FrozenReference
-from tests.conftest import grasp_block
 
 
 def raw_adapter_steps_per_second(steps: int) -> float:

@@ -5,6 +5,8 @@
     harness list                  what can be named: suites, tasks, methods, sims, ...
     harness ui [KEY=VALUE ...]    open the MLflow UI on the store a run would use
     harness config [KEY=VALUE]    print the resolved config without running anything
+    harness parity [KEY=VALUE]    expert and reference in every simulator, same seeds
+                                  (sims=[...] tasks=[...] episodes=N workers=N ...)
 
 Any bad value exits with status 2 and a message naming it and what is valid, before
 anything is written.
@@ -116,7 +118,19 @@ def cmd_ui(overrides: list[str]) -> int:
     return 0  # not reached
 
 
-COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui}
+def cmd_parity(overrides: list[str]) -> int:
+    from harness.parity import ParityConfig, run_parity
+
+    try:
+        cfg = ParityConfig.from_overrides(overrides)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    run_parity(cfg)
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,
+            "parity": cmd_parity}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from adapters.checks import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block, restore_error
 from harness.geometry import Pose, rotation_distance
 from harness.tasks import TASKS
 from harness.types import GRIPPER_MAX
-from tests.conftest import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block
 
 # Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
 RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4}
@@ -23,19 +23,7 @@ def _lift_actions(n: int = 20) -> list[np.ndarray]:
 
 
 def test_restore_then_replay_reproduces_the_trajectory(adapter):
-    grasp_block(adapter)
-    adapter.step([0, 0, 0.01, 0, 0, 0, 0.01])  # mid-grasp, in the air
-    snap = adapter.snapshot()
-    first = []
-    for a in _lift_actions():
-        adapter.step(a)
-        first.append(adapter.state().pose_vector())
-    adapter.restore(snap)
-    err = 0.0
-    for a, ref in zip(_lift_actions(), first):
-        adapter.step(a)
-        err = max(err, float(np.max(np.abs(adapter.state().pose_vector() - ref))))
-    adapter.release(snap)
+    err = restore_error(adapter)
     print(f"{adapter.name}: max pose-vector error after restore + 20 steps = {err:.3e}")
     assert err <= RESTORE_TOLERANCE.get(adapter.name, 1e-3)
 

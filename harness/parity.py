@@ -1,0 +1,139 @@
+"""`harness parity`: is a result an artefact of one physics engine?
+
+For every task and simulator, the expert and the reference run on the same evaluation
+seeds; the report gives success per cell, each adapter's restore error (mid-grasp, max
+pose error after 20 replayed steps) and its speed (raw adapter vs through the harness),
+prints the table, writes parity.json and logs both to MLflow (experiment `parity`).
+
+    harness parity                                   # every sim and task, 100 episodes
+    harness parity sims=[pybullet,maniskill] episodes=20 tasks=[lift_can]
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+
+from adapters import ADAPTERS
+from adapters.checks import raw_steps_per_second, restore_error
+from harness import executors
+from harness.protocol import eval_seed
+from harness.registry import UnknownName
+from harness.tasks import TASKS
+from harness.tracking import Tracker, resolve_tracking_uri
+from harness.worker import EpisodeSpec, WorkerSpec
+from results.stats import wilson_interval
+
+METHODS = ("expert", "reference")
+
+
+@dataclass
+class ParityConfig:
+    sims: list[str] = field(default_factory=ADAPTERS.names)
+    tasks: list[str] = field(default_factory=TASKS.names)
+    episodes: int = 100
+    seed: int = 0
+    workers: int | None = None
+    output_dir: str = "runs"
+    tracking_uri: str | None = None
+
+    @staticmethod
+    def from_overrides(overrides: list[str]) -> "ParityConfig":
+        cfg = ParityConfig()
+        valid = [f.name for f in fields(ParityConfig)]
+        for ov in overrides:
+            key, sep, raw = ov.partition("=")
+            if not sep:
+                raise ValueError(f"override {ov!r} is not KEY=VALUE")
+            if key not in valid:
+                raise ValueError(f"unknown parity setting {key!r}; valid: {', '.join(valid)}")
+            setattr(cfg, key, yaml.safe_load(raw))
+        cfg.validate()
+        return cfg
+
+    def validate(self) -> None:
+        try:
+            for s in self.sims:
+                ADAPTERS.check(s)
+            for t in self.tasks:
+                TASKS.check(t)
+        except UnknownName as exc:
+            raise ValueError(str(exc)) from exc
+        if not isinstance(self.episodes, int) or self.episodes < 1:
+            raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
+            raise ValueError(f"workers must be a positive integer or null, got {self.workers!r}")
+
+
+def measure_adapter(sim_name: str) -> dict[str, float]:
+    sim = ADAPTERS.get(sim_name)()
+    try:
+        return {"restore_error": restore_error(sim), "raw_steps_per_s": raw_steps_per_second(sim)}
+    finally:
+        sim.close()
+
+
+def run_parity(cfg: ParityConfig, echo=print) -> Path:
+    specs = [EpisodeSpec(t, i, eval_seed(cfg.seed, i)) for t in cfg.tasks
+             for i in range(cfg.episodes)]
+    cells: list[dict] = []
+    adapters: dict[str, dict[str, float]] = {}
+    for sim in cfg.sims:
+        adapters[sim] = measure_adapter(sim)
+        for method in METHODS:
+            records = list(executors.run("processes", WorkerSpec(sim=sim, method=method), specs,
+                                         cfg.workers))
+            for task in cfg.tasks:
+                recs = [r for r in records if r.task == task]
+                k, n = sum(r.success for r in recs), len(recs)
+                lo, hi = wilson_interval(k, n)
+                cells.append({"sim": sim, "task": task, "method": method, "successes": k,
+                              "episodes": n, "ci_low": lo, "ci_high": hi,
+                              "errors": sum(r.error is not None for r in recs),
+                              "steps_per_s": sum(r.steps for r in recs) /
+                              max(1e-9, sum(r.seconds for r in recs))})
+    report = {"config": asdict(cfg), "adapters": adapters, "cells": cells}
+    out_dir = Path(cfg.output_dir) / f"parity__{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "parity.json").write_text(json.dumps(report, indent=2))
+    table = format_parity(report)
+    (out_dir / "parity.md").write_text(table + "\n")
+    _log(cfg, report, out_dir)
+    echo(table)
+    echo(f"parity report: {out_dir / 'parity.json'}")
+    return out_dir / "parity.json"
+
+
+def format_parity(report: dict) -> str:
+    cells = {(c["sim"], c["task"], c["method"]): c for c in report["cells"]}
+    cfg = report["config"]
+    rows = ["| task | sim | expert | reference | restore error | raw steps/s | harness steps/s |",
+            "|---|---|---|---|---|---|---|"]
+    for task in cfg["tasks"]:
+        for sim in cfg["sims"]:
+            e, r = cells[(sim, task, "expert")], cells[(sim, task, "reference")]
+            a = report["adapters"][sim]
+            rows.append(f"| {task} | {sim} | {e['successes']}/{e['episodes']} | "
+                        f"{r['successes']}/{r['episodes']} | {a['restore_error']:.1e} | "
+                        f"{a['raw_steps_per_s']:.0f} | {r['steps_per_s']:.0f} |")
+    return "\n".join(rows)
+
+
+def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
+    tracker = Tracker(resolve_tracking_uri(cfg.tracking_uri, Path(cfg.output_dir)),
+                      Path(cfg.output_dir))
+    exp = tracker.experiment("parity")
+    run_id = tracker.start_parent(exp, out_dir.name, asdict(cfg), {"kind": "parity"})
+    metrics = {}
+    for c in report["cells"]:
+        metrics[f"parity/{c['sim']}/{c['task']}/{c['method']}_success_rate"] = (
+            c["successes"] / c["episodes"])
+    for sim, a in report["adapters"].items():
+        metrics[f"parity/{sim}/restore_error"] = a["restore_error"]
+        metrics[f"parity/{sim}/raw_steps_per_s"] = a["raw_steps_per_s"]
+    tracker.client.log_artifact(run_id, str(out_dir / "parity.md"))
+    tracker.finish_parent(run_id, metrics, out_dir / "parity.json")
