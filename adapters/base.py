@@ -178,6 +178,11 @@ class SimAdapter(ABC):
     def render(self, camera: str, width: int, height: int) -> np.ndarray:
         """RGB uint8 (height, width, 3) from the 'head' or 'wrist' camera."""
 
+    def engine_step(self) -> None:
+        """One control period of bare physics (no IK, no servo, no readings): the engine's
+        own speed, for benchmarks only."""
+        raise NotImplementedError(f"{self.name} has no bare engine step")
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release engine resources."""
 

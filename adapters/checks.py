@@ -54,6 +54,15 @@ def restore_error(sim: SimAdapter, steps: int = 20) -> float:
     return err
 
 
+def engine_steps_per_second(sim: SimAdapter, steps: int = 500) -> float:
+    """Control periods/s of the bare engine on the same held-block scene."""
+    grasp_block(sim)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.engine_step()
+    return steps / (time.perf_counter() - t0)
+
+
 def raw_steps_per_second(sim: SimAdapter, steps: int = 500) -> float:
     """Control steps/s holding a block, contacts of both pads read every step."""
     grasp_block(sim)

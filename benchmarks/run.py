@@ -1,12 +1,16 @@
-"""Speed benchmarks of the run path. One command, prints the figures:
+"""Speed benchmarks. One command, prints the figures:
 
     python -m benchmarks.run            # or: make bench
-    python -m benchmarks.run --episodes 40 --json bench.json
+    python -m benchmarks.run --episodes 40 --json bench.json --sims pybullet maniskill
 
-1. control steps/s of the raw PyBullet adapter (a held block, contacts read every step)
-   against steps/s of full episodes through the harness (reset + pre-phase, reference
-   chunks, observation, clipping, safety checks, judging);
-2. episodes/s through the local-process executor with 1 and 2 workers.
+Per adapter, on the same held-block scene and at 20 Hz control:
+  engine   bare physics substeps for one control period (the engine's own speed);
+  adapter  the adapter's delta_ee step (IK, joint targets, gripper servo every substep)
+           plus both pads' contacts read every step;
+  harness  full episodes through the run path (reset and pre-phase, reference chunks,
+           observation, clipping, safety, judging), per task, with and without resets;
+then episodes/s through the process executor with 1 and 2 workers (PyBullet), and
+robosuite's own OSC_POSE controller against bare MuJoCo, for the robosuite decision.
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from adapters.checks import grasp_block
-from adapters.pybullet.adapter import PyBulletAdapter
+from adapters import ADAPTERS
+from adapters.checks import engine_steps_per_second, raw_steps_per_second
 from harness import executors
 from harness.rollout import run_episode
 from harness.tasks import TASKS
@@ -27,24 +31,10 @@ from harness.worker import EpisodeSpec, WorkerSpec
 from methods.reference import FrozenReference
 
 
-def raw_adapter_steps_per_second(steps: int) -> float:
-    sim = PyBulletAdapter()
-    grasp_block(sim)
-    action = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01])
-    t0 = time.perf_counter()
-    for k in range(steps):
-        action[2] = 0.002 * (-1) ** k
-        sim.step(action)
-        sim.contacts("left"), sim.contacts("right")
-    rate = steps / (time.perf_counter() - t0)
-    sim.close()
-    return rate
-
-
-def harness_steps_per_second(task_name: str, episodes: int) -> tuple[float, float]:
+def harness_steps_per_second(sim, task_name: str, episodes: int) -> tuple[float, float]:
     """Policy steps/s of whole episodes (resets included) and of the steps alone (the
     reset + pre-phase time, measured separately on the same seeds, taken out)."""
-    sim, task = PyBulletAdapter(), TASKS.get(task_name)()
+    task = TASKS.get(task_name)()
     steps, wall, reset = 0, 0.0, 0.0
     for i in range(episodes):
         t0 = time.perf_counter()
@@ -54,7 +44,6 @@ def harness_steps_per_second(task_name: str, episodes: int) -> tuple[float, floa
         t0 = time.perf_counter()
         task.reset(sim, 1_000_000 + i)
         reset += time.perf_counter() - t0
-    sim.close()
     return steps / wall, steps / (wall - reset)
 
 
@@ -67,27 +56,67 @@ def episodes_per_second(workers: int, episodes: int) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def robosuite_osc_steps_per_second(steps: int = 200) -> tuple[float, float]:
+    """robosuite's Lift with its own OSC_POSE controller (env.step at 20 Hz) against bare
+    mj_step for the same control period on the same model."""
+    import logging
+
+    import mujoco
+    import robosuite
+
+    logging.getLogger("robosuite").setLevel(logging.ERROR)
+    env = robosuite.make("Lift", robots="Panda", has_renderer=False,
+                         has_offscreen_renderer=False, use_camera_obs=False,
+                         control_freq=20, horizon=10_000, ignore_done=True)
+    env.reset()
+    action = np.zeros(env.action_spec[0].shape)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        action[2] = 0.2 * (-1) ** k
+        env.step(action)
+    osc = steps / (time.perf_counter() - t0)
+    m, d = env.sim.model._model, env.sim.data._data
+    substeps = int(round(1.0 / (20 * m.opt.timestep)))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for _ in range(substeps):
+            mujoco.mj_step(m, d)
+    bare = steps / (time.perf_counter() - t0)
+    env.close()
+    return osc, bare
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--steps", type=int, default=1000, help="raw adapter steps")
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--steps", type=int, default=500, help="steps per raw measurement")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
+    ap.add_argument("--sims", nargs="*", default=ADAPTERS.names())
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
     threadpool_limits(1)  # as in every harness worker (see harness/worker.py)
 
-    out: dict[str, float] = {"raw_adapter_steps_per_s": raw_adapter_steps_per_second(args.steps)}
-    for task in ("lift_can", "insert_tube"):
-        whole, loop = harness_steps_per_second(task, args.episodes)
-        out[f"harness_{task}_steps_per_s_with_resets"] = whole
-        out[f"harness_{task}_steps_per_s_loop_only"] = loop
+    out: dict[str, float] = {}
+    for name in args.sims:
+        sim = ADAPTERS.get(name)()
+        out[f"{name}/engine_steps_per_s"] = engine_steps_per_second(sim, args.steps)
+        out[f"{name}/adapter_steps_per_s"] = raw_steps_per_second(sim, args.steps)
+        for task in TASKS.names():
+            whole, loop = harness_steps_per_second(sim, task, args.episodes)
+            out[f"{name}/harness_{task}_steps_per_s_with_resets"] = whole
+            out[f"{name}/harness_{task}_steps_per_s_loop_only"] = loop
+        sim.close()
     for w in (1, 2):
-        out[f"episodes_per_s_{w}_workers"] = episodes_per_second(w, args.episodes)
+        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(w, args.episodes)
+    osc, bare = robosuite_osc_steps_per_second()
+    out["robosuite/own_osc_env_steps_per_s"] = osc
+    out["robosuite/bare_mujoco_steps_per_s"] = bare
 
-    print(f"{'measure':<40}{'value':>10}")
+    print(f"{'measure':<56}{'value':>10}")
     for k, v in out.items():
-        print(f"{k:<40}{v:>10.1f}")
-    print(f"{'speed-up, 2 workers vs 1':<40}"
-          f"{out['episodes_per_s_2_workers'] / out['episodes_per_s_1_workers']:>10.2f}")
+        print(f"{k:<56}{v:>10.1f}")
+    speedup = out["pybullet/episodes_per_s_2_workers"] / out["pybullet/episodes_per_s_1_workers"]
+    print(f"{'pybullet/speed-up, 2 workers vs 1':<56}{speedup:>10.2f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

@@ -99,3 +99,27 @@ def test_list_names_everything_that_can_be_chosen(tmp_path):
     res = harness("list", cwd=tmp_path)
     assert res.returncode == 0
     assert "lift_can" in res.stdout and "reference" in res.stdout and "pybullet" in res.stdout
+
+
+def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
+    out = tmp_path / "out"
+    res = harness("parity", "sims=[pybullet]", "tasks=[lift_can]", "episodes=2", "workers=1",
+                  f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    report_path = next(out.glob("parity__*/parity.json"))
+    report = json.loads(report_path.read_text())
+    cells = {(c["sim"], c["task"], c["method"]) for c in report["cells"]}
+    assert cells == {("pybullet", "lift_can", "expert"), ("pybullet", "lift_can", "reference")}
+    assert report["adapters"]["pybullet"]["restore_error"] < 1e-6
+    assert "| lift_can | pybullet |" in res.stdout
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    (run,) = client.search_runs([client.get_experiment_by_name("parity").experiment_id])
+    assert "parity/pybullet/lift_can/expert_success_rate" in run.data.metrics
+
+
+def test_parity_rejects_unknown_settings(tmp_path):
+    res = harness("parity", "simz=[pybullet]", cwd=tmp_path)
+    assert res.returncode == 2 and "unknown parity setting 'simz'; valid: sims" in res.stderr

@@ -313,6 +313,11 @@ class ManiSkillAdapter(SimAdapter):
             self.scene.step()
         self._invalidate()
 
+    def engine_step(self) -> None:
+        for _ in range(self.substeps):
+            self.scene.step()
+        self._invalidate()
+
     # ------------------------------------------------------------------ state
     def _read_state(self) -> SimState:
         q = np.asarray(self.robot.get_qpos(), dtype=float)

@@ -278,6 +278,11 @@ class PyBulletAdapter(SimAdapter):
             pb.stepSimulation(physicsClientId=c)
         self._invalidate()
 
+    def engine_step(self) -> None:
+        for _ in range(self.substeps):
+            pb.stepSimulation(physicsClientId=self.client)
+        self._invalidate()
+
     # ------------------------------------------------------------------ state
     def _read_state(self) -> SimState:
         c = self.client

@@ -387,6 +387,11 @@ class RobosuiteAdapter(SimAdapter):
         mj.mj_forward(m, d)
         self._invalidate()
 
+    def engine_step(self) -> None:
+        for _ in range(self.substeps):
+            self._mj.mj_step(self.model, self.data)
+        self._invalidate()
+
     # ------------------------------------------------------------------ state
     def _read_state(self) -> SimState:
         from scipy.spatial.transform import Rotation
