@@ -11,6 +11,5 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 ADAPTERS = Registry("sim", {
     "pybullet": "adapters.pybullet.adapter:PyBulletAdapter",
     "maniskill": "adapters.maniskill.adapter:ManiSkillAdapter",
-    # "robosuite": "adapters.robosuite.adapter:RobosuiteAdapter" - work in progress (#3):
-    # it passes the contract, but objects creep out of a lifted grasp (see its module).
+    "robosuite": "adapters.robosuite.adapter:RobosuiteAdapter",
 })

@@ -23,7 +23,7 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
 @pytest.mark.parametrize("override,needle", [
     ("suite=univtak", "unknown suite 'univtak'; valid: univtac"),
     ("method=vitarr", "unknown method 'vitarr'; valid: "),
-    ("sim=gazebo", "unknown sim 'gazebo'; valid: maniskill, pybullet"),
+    ("sim=gazebo", "unknown sim 'gazebo'; valid: maniskill, pybullet, robosuite"),
     ("tasks=[lift_cn]", "unknown task 'lift_cn'; valid: "),
     ("episodes=-3", "episodes must be a positive integer, got -3"),
     ("protocol=quick", "unknown protocol 'quick'; valid: full, smoke"),

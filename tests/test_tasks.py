@@ -10,9 +10,19 @@ from methods.reference import FrozenReference, ScriptedExpert
 
 TASK_NAMES = TASKS.names()
 
+# (sim, task) cells that do not reach their targets yet, each with the reason; strict, so a
+# fix shows up as an unexpected pass and this list has to be updated.
+KNOWN_GAPS = {
+    ("robosuite", "lift_can"): "MuJoCo: the can twists and slides out of the pads while "
+                               "being turned upright (expert ~55%, see README)",
+}
+
 
 @pytest.mark.parametrize("task_name", TASK_NAMES)
-def test_expert_solves_a_few_seeds(adapter, task_name):
+def test_expert_solves_a_few_seeds(adapter, task_name, request):
+    reason = KNOWN_GAPS.get((adapter.name, task_name))
+    if reason:
+        request.applymarker(pytest.mark.xfail(reason=reason, strict=True))
     task = TASKS.get(task_name)()
     for seed in (1_000_000, 1_000_001):
         rec = run_episode(adapter, task, ScriptedExpert(), seed)

@@ -50,6 +50,7 @@ DEFAULT_ENGINE = {
     "arm_kd": 500.0,
     "solver_iterations": 50,
     "noslip_iterations": 5,
+    "setpoint_ramp": 0.5,  # fraction of the control period over which the arm set-point ramps
 }
 ARM_EFFORT = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 FINGER_BASE_Z = 0.0524  # robosuite's finger bodies sit this far down its gripper body
@@ -379,8 +380,13 @@ class RobosuiteAdapter(SimAdapter):
         self._q_target = np.clip(q + dls_joint_step(self._jacobian(), err, q),
                                  ARM_LOWER, ARM_UPPER)
         d.ctrl[self._finger_act] = [self.gripper_command, -self.gripper_command]
-        d.ctrl[self._arm_act] = self._q_target
-        for _ in range(self.substeps):
+        # The servo set-point ramps to the target over half the period instead of jumping:
+        # a jump makes these stiff servos accelerate the hand at ~100 m/s^2 for a few ms,
+        # which shook held objects loose (a block slid 1.9 cm in a 5 cm lift at 8x the
+        # grip it needs; with the ramp, 1 mm).
+        ramp = max(1, int(self.engine["setpoint_ramp"] * self.substeps))
+        for k in range(self.substeps):
+            d.ctrl[self._arm_act] = q + (self._q_target - q) * min(1.0, (k + 1) / ramp)
             mj.mj_step(m, d)
         # mj_step leaves poses, Jacobians and contacts as they were *before* its last
         # integration; recompute them so every reading (and the next command) is current.

@@ -15,7 +15,7 @@ from harness.tasks import TASKS
 from harness.types import GRIPPER_MAX
 
 # Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
-RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4}
+RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4, "robosuite": 1e-9}
 
 
 def _lift_actions(n: int = 20) -> list[np.ndarray]:
