@@ -12,10 +12,7 @@ TASK_NAMES = TASKS.names()
 
 # (sim, task) cells that do not reach their targets yet, each with the reason; strict, so a
 # fix shows up as an unexpected pass and this list has to be updated.
-KNOWN_GAPS = {
-    ("robosuite", "lift_can"): "MuJoCo: the can twists and slides out of the pads while "
-                               "being turned upright (expert ~55%, see README)",
-}
+KNOWN_GAPS: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize("task_name", TASK_NAMES)

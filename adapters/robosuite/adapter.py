@@ -50,6 +50,10 @@ DEFAULT_ENGINE = {
     "arm_kd": 500.0,
     "solver_iterations": 50,
     "noslip_iterations": 5,
+    # MuJoCo's default contacts (20 ms) are far softer than the other engines': a can turned
+    # in the hand rolled and slid out of the pads (expert 66/100 on lift_can). 4 ms, two
+    # time steps, is the stiffest stable value (expert ~81% on 16 seeds).
+    "pad_contact_timeconst": 0.004,
     "setpoint_ramp": 0.5,  # fraction of the control period over which the arm set-point ramps
 }
 ARM_EFFORT = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
@@ -157,6 +161,7 @@ class RobosuiteAdapter(SimAdapter):
                 "size": _vec([PAD_HALF_WIDTH, PAD_THICKNESS / 2.0, PAD_HALF_LENGTH]),
                 "pos": _vec([0.0, sign * PAD_THICKNESS / 2.0, GRASP_IN_HAND - FINGER_BASE_Z]),
                 "friction": "0 0 0", "condim": "4", "contype": "1", "conaffinity": "1",
+                "solref": f"{self.engine['pad_contact_timeconst']:.9g} 1",
                 "rgba": "0.2 0.2 0.2 1"})
         grip_body = bodies["gripper0_right_gripper"]
         # robosuite's hand has 0.05-0.09 kg m^2 of inertia (ten times a real hand's): with
