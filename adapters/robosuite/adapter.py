@@ -286,7 +286,8 @@ class RobosuiteAdapter(SimAdapter):
         self._set_robot(ARM_REST, self.gripper_command)
 
     def _friction(self, mu: float) -> str:
-        return f"{mu:.9g} {mu * self.config.pad_torsion_length * self.engine['torsion_scale']:.9g} 0.0001"
+        torsion = mu * self.config.pad_torsion_length * self.engine["torsion_scale"]
+        return f"{mu:.9g} {torsion:.9g} 0.0001"
 
     def _mesh_assets(self, shapes, prefix: str, assets: ET.Element) -> None:
         for i, s in enumerate(shapes):
