@@ -23,7 +23,9 @@ from scipy.spatial.transform import Rotation
 
 from harness.geometry import Pose, apply_delta_rotation
 from harness.scene import Scene
-from harness.types import ACTION_DIM, GRIPPER_MAX, PADS, Contact, SimState
+from harness.tactile.config import TactileConfig
+from harness.tactile.sensor import TactileReading, TactileSensor
+from harness.types import ACTION_DIM, GRIPPER_MAX, PADS, Contact, ContactPatch, SimState
 
 # Pad frames in the end-effector (grasp point) frame, for a finger opening q: the gel
 # surface centre sits at y = +q (left) / -q (right); columns are the pad's x, y, z axes.
@@ -63,6 +65,7 @@ class AdapterConfig:
     # twist with torque mu * F_n * this length (~2/3 of a 6 mm patch radius). Rigid point
     # contacts would otherwise let any grasped object pivot freely about the pad normal.
     pad_torsion_length: float = 0.004  # m
+    tactile: TactileConfig = field(default_factory=TactileConfig)
     # Engine-specific settings (solver iterations, contact softness, ...) go here, so
     # tasks never need to know which simulator they are in.
     engine: dict[str, Any] = field(default_factory=dict)
@@ -138,6 +141,7 @@ class SimAdapter(ABC):
         # observations all read them every step. Anything that changes the engine state
         # must call _invalidate().
         self._cache: dict[str, Any] = {}
+        self.tactile = TactileSensor(self.config.tactile)
 
     # ----------------------------------------------------------------- engine hooks
     @abstractmethod
@@ -205,6 +209,7 @@ class SimAdapter(ABC):
         self.gripper_command = GRIPPER_MAX
         self._build(scene)
         self._remember_poses()
+        self.tactile.reset(scene)
 
     def reset_robot(self, ee_pose: Pose, opening: float = GRIPPER_MAX) -> None:
         opening = float(np.clip(opening, 0.0, GRIPPER_MAX))
@@ -221,6 +226,8 @@ class SimAdapter(ABC):
         self._remember_poses()
         self._drive(target)
         self.step_count += 1
+        # The gel's stick-slip state advances every step, whoever reads the sensor.
+        self.tactile.integrate(self.step_count, {pad: self.contact_patches(pad) for pad in PADS})
 
     def hold(self, steps: int = 1) -> None:
         """Zero motion with the current gripper command (settling, waiting)."""
@@ -257,9 +264,47 @@ class SimAdapter(ABC):
                                max(0.0, rc.normal_force), motion, tf))
         return out
 
+    def contact_patches(self, pad: str) -> list[ContactPatch]:
+        """Per touching body, what it does to this pad (the tactile model's input)."""
+        key = f"patches:{pad}"
+        if key not in self._cache:
+            self._cache[key] = self._make_patches(pad)
+        return list(self._cache[key])
+
+    def _make_patches(self, pad: str) -> list[ContactPatch]:
+        by_body: dict[str, list[Contact]] = {}
+        for c in self.contacts(pad):
+            by_body.setdefault(c.body, []).append(c)
+        pad_now = self.state().robot.pad_poses[pad]
+        pad_prev = self._prev_poses.get(f"pad:{pad}", pad_now)
+        out = []
+        for body, cs in sorted(by_body.items()):
+            forces = np.array([c.normal_force for c in cs])
+            points = np.array([c.point for c in cs])
+            total = float(forces.sum())
+            weights = forces / total if total > 0 else np.full(len(cs), 1.0 / len(cs))
+            centroid = weights @ points
+            obj_now, obj_prev = self._body_pose_or_none(body), self._prev_poses.get(body)
+            rel_now = pad_now.inv() * obj_now if obj_now is not None else None
+            if rel_now is not None and obj_prev is not None:
+                rel_prev = pad_prev.inv() * obj_prev
+                before = rel_prev.apply(rel_now.inv().apply(centroid))
+                motion = (centroid - before)[:2]
+                turn = rel_now.rotation * rel_prev.rotation.inv()  # in the pad frame
+                twist = float(turn.as_rotvec()[2])
+            else:  # not a scene body (the robot): the contacts' own motion, no twist
+                motion = weights @ np.array([c.tangential_motion for c in cs])
+                twist = 0.0
+            out.append(ContactPatch(body, total, centroid, motion, twist, points, rel_now))
+        return out
+
+    def tactile_reading(self) -> TactileReading:
+        """Both pads' tactile images, markers and descriptors now (computed when read)."""
+        return self.tactile.reading()
+
     def snapshot(self) -> Snapshot:
         py = {"step_count": self.step_count, "gripper_command": self.gripper_command,
-              "prev_poses": dict(self._prev_poses)}
+              "prev_poses": dict(self._prev_poses), "tactile": self.tactile.get_state()}
         return Snapshot(self._engine_snapshot(), py)
 
     def restore(self, snapshot: Snapshot) -> None:
@@ -268,6 +313,7 @@ class SimAdapter(ABC):
         self.step_count = snapshot.python_state["step_count"]
         self.gripper_command = snapshot.python_state["gripper_command"]
         self._prev_poses = dict(snapshot.python_state["prev_poses"])
+        self.tactile.set_state(snapshot.python_state["tactile"])
 
     # -------------------------------------------------------------- helpers
     def _body_pose_or_none(self, name: str) -> Pose | None:

@@ -9,6 +9,8 @@ Per adapter, on the same held-block scene and at 20 Hz control:
            plus both pads' contacts read every step;
   harness  full episodes through the run path (reset and pre-phase, reference chunks,
            observation, clipping, safety, judging), per task, with and without resets;
+  tactile  the tactile model's cost per control step, both pads, default resolution: the
+           stick-slip update alone, markers + m, markers + images + m + z;
 then episodes/s through the process executor with 1 and 2 workers (PyBullet), and
 robosuite's own OSC_POSE controller against bare MuJoCo, for the robosuite decision.
 """
@@ -26,6 +28,7 @@ from adapters import ADAPTERS
 from adapters.checks import engine_steps_per_second, raw_steps_per_second
 from harness import executors
 from harness.rollout import run_episode
+from harness.tactile.checks import tactile_cost_ms
 from harness.tasks import TASKS
 from harness.worker import EpisodeSpec, WorkerSpec
 from methods.reference import FrozenReference
@@ -105,6 +108,8 @@ def main() -> None:
             whole, loop = harness_steps_per_second(sim, task, args.episodes)
             out[f"{name}/harness_{task}_steps_per_s_with_resets"] = whole
             out[f"{name}/harness_{task}_steps_per_s_loop_only"] = loop
+        for key, ms in tactile_cost_ms(sim).items():
+            out[f"{name}/{key}"] = ms
         sim.close()
     for w in (1, 2):
         out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(w, args.episodes)

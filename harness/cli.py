@@ -7,6 +7,8 @@
     harness config [KEY=VALUE]    print the resolved config without running anything
     harness parity [KEY=VALUE]    expert and reference in every simulator, same seeds
                                   (sims=[...] tasks=[...] episodes=N workers=N ...)
+    harness tactile [KEY=VALUE]   the tactile model's checks and picture strip per simulator
+                                  (sims=[...] presses=N slip_seeds=N output_dir=...)
 
 Any bad value exits with status 2 and a message naming it and what is valid, before
 anything is written.
@@ -129,8 +131,19 @@ def cmd_parity(overrides: list[str]) -> int:
     return 0
 
 
+def cmd_tactile(overrides: list[str]) -> int:
+    from harness.tactile.report import TactileReportConfig, run_report
+
+    try:
+        cfg = TactileReportConfig.from_overrides(overrides)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    run_report(cfg)
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,
-            "parity": cmd_parity}
+            "parity": cmd_parity, "tactile": cmd_tactile}
 
 
 def main(argv: list[str] | None = None) -> int:

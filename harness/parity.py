@@ -12,15 +12,14 @@ prints the table, writes parity.json and logs both to MLflow (experiment `parity
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-
-import yaml
 
 from adapters import ADAPTERS
 from adapters.checks import raw_steps_per_second, restore_error
 from harness import executors
+from harness.overrides import apply_overrides
 from harness.protocol import eval_seed
 from harness.registry import UnknownName
 from harness.tasks import TASKS
@@ -43,15 +42,7 @@ class ParityConfig:
 
     @staticmethod
     def from_overrides(overrides: list[str]) -> "ParityConfig":
-        cfg = ParityConfig()
-        valid = [f.name for f in fields(ParityConfig)]
-        for ov in overrides:
-            key, sep, raw = ov.partition("=")
-            if not sep:
-                raise ValueError(f"override {ov!r} is not KEY=VALUE")
-            if key not in valid:
-                raise ValueError(f"unknown parity setting {key!r}; valid: {', '.join(valid)}")
-            setattr(cfg, key, yaml.safe_load(raw))
+        cfg = apply_overrides(ParityConfig(), overrides, "parity")
         cfg.validate()
         return cfg
 

@@ -38,6 +38,21 @@ class Contact:
 
 
 @dataclass(frozen=True)
+class ContactPatch:
+    """Everything one body does to one pad over the last control step, in the pad's frame:
+    what the tactile model is fed. Built by the adapter base from the engine's contacts and
+    the body and pad poses, so it means the same in every simulator."""
+
+    body: str
+    normal_force: float  # N, total over the body's contacts on this pad
+    centroid: np.ndarray  # (3,) m, force-weighted mean contact point
+    motion: np.ndarray  # (2,) m, tangential motion of the object's material at the centroid
+    twist: float  # rad, the object's rotation about the pad normal over the step
+    points: np.ndarray  # (k, 3) m, the engine's contact points
+    object_pose: Pose | None  # the body's frame in the pad frame (None: not a scene body)
+
+
+@dataclass(frozen=True)
 class RobotState:
     joint_positions: np.ndarray  # (7,) arm
     ee_pose: Pose  # grasp point between the pads, z along the approach direction
@@ -81,6 +96,9 @@ class Observation:
     contacts: dict[str, list[Contact]]
     _render: Callable[[str, int, int], np.ndarray] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    # Both pads' tactile reading (harness.tactile.sensor.TactileReading): images, markers
+    # and the descriptors m and z, each computed only when read.
+    tactile: Any = None
 
     def camera(self, name: str, width: int = 128, height: int = 128) -> np.ndarray:
         if name not in CAMERAS:

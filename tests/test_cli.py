@@ -123,3 +123,28 @@ def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
 def test_parity_rejects_unknown_settings(tmp_path):
     res = harness("parity", "simz=[pybullet]", cwd=tmp_path)
     assert res.returncode == 2 and "unknown parity setting 'simz'; valid: sims" in res.stderr
+
+
+def test_tactile_report_writes_the_strip_and_logs_it(tmp_path):
+    out = tmp_path / "out"
+    res = harness("tactile", "sims=[pybullet]", "presses=6", "slip_seeds=1",
+                  f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    report = json.loads(next(out.glob("tactile__*/tactile.json")).read_text())
+    strip = Path(report["sims"]["pybullet"]["strip"])
+    assert strip.exists() and strip.stat().st_size > 10_000
+    assert "| pybullet |" in res.stdout and "strip (pybullet)" in res.stdout
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    (run,) = client.search_runs([client.get_experiment_by_name("tactile").experiment_id])
+    assert "tactile/pybullet/texture_accuracy" in run.data.metrics
+    names = [a.path for a in client.list_artifacts(run.info.run_id)]
+    assert "tactile_strip_pybullet.png" in names
+
+
+def test_tactile_rejects_an_unknown_simulator_before_writing(tmp_path):
+    res = harness("tactile", "sims=[gazebo]", f"output_dir={tmp_path / 'out'}", cwd=tmp_path)
+    assert res.returncode == 2 and "gazebo" in res.stderr and "pybullet" in res.stderr
+    assert not (tmp_path / "out").exists()

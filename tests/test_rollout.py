@@ -5,6 +5,7 @@ import pytest
 
 from adapters.pybullet.adapter import PyBulletAdapter
 from harness.rollout import RolloutConfig, clip_action, run_episode
+from harness.tactile.descriptors import M_NAMES
 from harness.tasks.lift_can import LiftCan
 from methods.base import Method
 from methods.reference import FrozenReference, ScriptedExpert
@@ -75,3 +76,26 @@ def test_episodes_are_pure_functions_of_the_seed(sim):
     b = run_episode(sim, LiftCan(), FrozenReference(), 1_000_003)
     assert (a.success, a.stop_reason, a.steps, a.progress) == (b.success, b.stop_reason,
                                                                b.steps, b.progress)
+
+
+class TouchRecorder(Method):
+    """Follows the reference and keeps what touch said at each decision."""
+
+    name = "touch_recorder"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.m: list[np.ndarray] = []
+
+    def act(self, obs, reference_chunk):
+        self.m.append(obs.tactile.m)
+        return reference_chunk
+
+
+def test_observations_carry_both_pads_tactile_reading(sim):
+    method = TouchRecorder()
+    rec = run_episode(sim, LiftCan(), method, seed=1_000_000)
+    assert rec.error is None and len(method.m) == rec.steps
+    m = np.array(method.m)
+    both = [M_NAMES.index("left/active"), M_NAMES.index("right/active")]
+    assert (m[:, both] > 0).all(axis=1).any()  # the can is felt by both pads
