@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import cv2
 import numpy as np
 
 from harness.tactile.config import TactileConfig, marker_reference_mm
@@ -77,8 +78,9 @@ def _pixel_coordinates(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
 
 def pad_image_summary(img: np.ndarray, ref: np.ndarray, prev: np.ndarray) -> np.ndarray:
     """(15,) statistics of one pad's image against its reference and previous frame."""
-    diff = (img.astype(np.float32) - ref) * np.float32(1.0 / 255.0)
-    intensity = np.abs(diff).sum(axis=2)
+    diff = cv2.subtract(img.astype(np.float32), ref) * np.float32(1.0 / 255.0)
+    mean, std = (v.ravel() for v in cv2.meanStdDev(diff))
+    intensity = cv2.transform(np.abs(diff), np.ones((1, 3), np.float32))  # channel sum
     mass = float(intensity.sum())
     moments = np.zeros(5)
     if mass > 0:
@@ -88,10 +90,9 @@ def pad_image_summary(img: np.ndarray, ref: np.ndarray, prev: np.ndarray) -> np.
         dx, dy = x - cx, y - cy
         mxy = float(dy @ intensity @ dx) / mass
         moments[:] = cx, cy, float(px @ dx ** 2), float(py @ dy ** 2), mxy
-    dt = np.abs(img.astype(np.int16) - prev).mean(axis=(0, 1)) / 255.0
-    flat = diff.reshape(-1, 3)
-    return np.concatenate([flat.mean(axis=0), flat.std(axis=0),
-                           [float(np.mean(intensity > CONTACT_INTENSITY))], moments, dt])
+    dt = np.asarray(cv2.mean(cv2.absdiff(img, prev))[:3]) / 255.0
+    return np.concatenate([mean, std, [float(np.mean(intensity > CONTACT_INTENSITY))],
+                           moments, dt])
 
 
 def bilateral(left: np.ndarray, right_mirrored: np.ndarray) -> np.ndarray:
