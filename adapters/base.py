@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.geometry import Pose, apply_delta_rotation
+from harness.geometry import Pose, apply_delta_rotation, quat_conj, quat_mul, quat_to_rotvec
 from harness.scene import Scene
 from harness.tactile.config import TactileConfig
 from harness.tactile.sensor import TactileReading, TactileSensor
@@ -290,8 +290,8 @@ class SimAdapter(ABC):
                 rel_prev = pad_prev.inv() * obj_prev
                 before = rel_prev.apply(rel_now.inv().apply(centroid))
                 motion = (centroid - before)[:2]
-                turn = rel_now.rotation * rel_prev.rotation.inv()  # in the pad frame
-                twist = float(turn.as_rotvec()[2])
+                turn = quat_mul(rel_now.q, quat_conj(rel_prev.q))  # in the pad frame
+                twist = float(quat_to_rotvec(turn)[2])
             else:  # not a scene body (the robot): the contacts' own motion, no twist
                 motion = weights @ np.array([c.tangential_motion for c in cs])
                 twist = 0.0
