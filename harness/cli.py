@@ -120,26 +120,26 @@ def cmd_ui(overrides: list[str]) -> int:
     return 0  # not reached
 
 
-def cmd_parity(overrides: list[str]) -> int:
-    from harness.parity import ParityConfig, run_parity
+def _report_command(module: str, config_class: str, runner: str, overrides: list[str]) -> int:
+    """A KEY=VALUE report (parity, tactile): its config validated before anything runs."""
+    import importlib
 
+    mod = importlib.import_module(module)
     try:
-        cfg = ParityConfig.from_overrides(overrides)
+        cfg = getattr(mod, config_class).from_overrides(overrides)
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
-    run_parity(cfg)
+    getattr(mod, runner)(cfg)
     return 0
+
+
+def cmd_parity(overrides: list[str]) -> int:
+    return _report_command("harness.parity", "ParityConfig", "run_parity", overrides)
 
 
 def cmd_tactile(overrides: list[str]) -> int:
-    from harness.tactile.report import TactileReportConfig, run_report
-
-    try:
-        cfg = TactileReportConfig.from_overrides(overrides)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    run_report(cfg)
-    return 0
+    return _report_command("harness.tactile.report", "TactileReportConfig", "run_report",
+                           overrides)
 
 
 COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,

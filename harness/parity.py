@@ -23,7 +23,7 @@ from harness.overrides import apply_overrides
 from harness.protocol import eval_seed
 from harness.registry import UnknownName
 from harness.tasks import TASKS
-from harness.tracking import Tracker, resolve_tracking_uri
+from harness.tracking import Tracker
 from harness.worker import EpisodeSpec, WorkerSpec
 from results.stats import wilson_interval
 
@@ -115,10 +115,8 @@ def format_parity(report: dict) -> str:
 
 
 def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
-    tracker = Tracker(resolve_tracking_uri(cfg.tracking_uri, Path(cfg.output_dir)),
-                      Path(cfg.output_dir))
-    exp = tracker.experiment("parity")
-    run_id = tracker.start_parent(exp, out_dir.name, asdict(cfg), {"kind": "parity"})
+    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, "parity",
+                                         out_dir.name, asdict(cfg))
     metrics = {}
     for c in report["cells"]:
         metrics[f"parity/{c['sim']}/{c['task']}/{c['method']}_success_rate"] = (

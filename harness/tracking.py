@@ -106,6 +106,15 @@ class Tracker:
             self.client.log_artifact(run.info.run_id, str(p))
         return run.info.run_id
 
+    @staticmethod
+    def report_run(tracking_uri: str | None, output_dir: str | Path, kind: str, run_name: str,
+                   config: dict) -> tuple["Tracker", str]:
+        """A tracker and a fresh run for a report command (experiment and `kind` tag =
+        kind): parity, tactile."""
+        tracker = Tracker(resolve_tracking_uri(tracking_uri, Path(output_dir)), Path(output_dir))
+        run_id = tracker.start_parent(tracker.experiment(kind), run_name, config, {"kind": kind})
+        return tracker, run_id
+
     def discard_unfinished_children(self, experiment_id: str, parent_id: str, task: str) -> None:
         """A kill between creating a child run and recording it leaves an orphan: drop it
         before logging the task again, so a resumed run has exactly one child per task."""

@@ -27,7 +27,7 @@ from harness.registry import UnknownName
 from harness.tactile import checks
 from harness.tactile.probe import press_and_drag
 from harness.tactile.strip import render_strip, save_png
-from harness.tracking import Tracker, resolve_tracking_uri
+from harness.tracking import Tracker
 
 
 @dataclass
@@ -129,10 +129,8 @@ def run_report(cfg: TactileReportConfig, echo=print) -> Path:
 
 
 def _log(cfg: TactileReportConfig, report: dict, out_dir: Path) -> None:
-    tracker = Tracker(resolve_tracking_uri(cfg.tracking_uri, Path(cfg.output_dir)),
-                      Path(cfg.output_dir))
-    exp = tracker.experiment("tactile")
-    run_id = tracker.start_parent(exp, out_dir.name, asdict(cfg), {"kind": "tactile"})
+    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, "tactile",
+                                         out_dir.name, asdict(cfg))
     metrics = {}
     for sim, r in report["sims"].items():
         for key in ("texture_accuracy", "mirror_max_mm", "tactile_ms_per_step_update",
