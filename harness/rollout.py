@@ -68,54 +68,73 @@ def press_mm(obs: Observation) -> float:
     return float(press_depth_mm(max(loads)))
 
 
+@dataclass
+class Progress:
+    """Counters of one rollout (an episode or a branch)."""
+
+    steps: int = 0
+    clipped: int = 0
+    max_press: float = 0.0
+
+
+def execute(sim: SimAdapter, task: Task, ep: Episode, action: np.ndarray, cfg: RolloutConfig,
+            progress: Progress) -> str | None:
+    """Clip and execute one action, then judge: the stop reason ("success", an early-stop
+    reason, "press", "invalid_action") or None to go on. Shared by episodes and branches."""
+    if not np.all(np.isfinite(action)):
+        return "invalid_action"
+    a = clip_action(action, sim.gripper_command, cfg)
+    progress.clipped += int(not np.allclose(a, action))
+    sim.step(a)
+    progress.steps += 1
+    progress.max_press = max(progress.max_press, press_mm(observe(sim, task, ep)))
+    reason = task.early_stop(sim, ep)
+    if progress.max_press > cfg.max_press_mm:
+        reason = "press"
+    if reason:
+        return reason
+    return "success" if task.success(sim, ep) else None
+
+
+def check_chunk(chunk: np.ndarray, cfg: RolloutConfig) -> np.ndarray:
+    chunk = np.asarray(chunk, dtype=float)
+    if chunk.ndim != 2 or chunk.shape[1] != 7 or len(chunk) < cfg.open_loop_steps:
+        raise ValueError(f"method returned a chunk of shape {chunk.shape}; expected "
+                         f"(>= {cfg.open_loop_steps}, 7)")
+    return chunk
+
+
 def run_episode(sim: SimAdapter, task: Task, method: "Method", seed: int,
                 cfg: RolloutConfig | None = None) -> EpisodeRecord:
     """Run one episode to success, an early stop, or the horizon; errors become failures."""
     cfg = cfg or RolloutConfig()
     t0 = time.perf_counter()
-    steps, clipped, max_press = 0, 0, 0.0
+    progress = Progress()
     ep: Episode | None = None
     try:
         ep = task.reset(sim, seed)
         reference = task.reference(sim, ep, task_rng(task.name, seed, "reference"))
         reference.chunk_size = cfg.chunk_size
         method.begin_episode(task, ep, sim)
-        stop = "horizon"
-        while steps < task.horizon and stop == "horizon":
+        stop = None
+        while progress.steps < task.horizon and stop is None:
             obs = observe(sim, task, ep)
             ref_chunk = np.asarray(reference.act(obs), dtype=float)
-            chunk = np.asarray(method.act(obs, ref_chunk), dtype=float)
-            if chunk.ndim != 2 or chunk.shape[1] != 7 or len(chunk) < cfg.open_loop_steps:
-                raise ValueError(f"method returned a chunk of shape {chunk.shape}; expected "
-                                 f"(>= {cfg.open_loop_steps}, 7)")
+            chunk = check_chunk(method.act(obs, ref_chunk), cfg)
             for action in chunk[:cfg.open_loop_steps]:
-                if not np.all(np.isfinite(action)):
-                    stop = "invalid_action"
+                stop = execute(sim, task, ep, action, cfg, progress)
+                if stop is not None or progress.steps >= task.horizon:
                     break
-                a = clip_action(action, sim.gripper_command, cfg)
-                clipped += int(not np.allclose(a, action))
-                sim.step(a)
-                steps += 1
-                now = observe(sim, task, ep)
-                max_press = max(max_press, press_mm(now))
-                reason = task.early_stop(sim, ep)
-                if max_press > cfg.max_press_mm:
-                    reason = "press"
-                if reason:
-                    stop = reason
-                elif task.success(sim, ep):
-                    stop = "success"
-                if stop != "horizon" or steps >= task.horizon:
-                    break
-        success = stop == "success"
-        return EpisodeRecord(task.name, -1, int(seed), success,
+        stop = stop or "horizon"
+        return EpisodeRecord(task.name, -1, int(seed), stop == "success",
                              unsafe=stop not in ("success", "horizon"), stop_reason=stop,
-                             steps=steps, progress=task.progress(sim, ep),
-                             seconds=time.perf_counter() - t0, clipped_actions=clipped,
-                             max_press_mm=max_press, max_slip_m=ep.max_slip)
+                             steps=progress.steps, progress=task.progress(sim, ep),
+                             seconds=time.perf_counter() - t0, clipped_actions=progress.clipped,
+                             max_press_mm=progress.max_press, max_slip_m=ep.max_slip)
     except Exception as exc:  # an episode that raises is a counted failure, never dropped
         return EpisodeRecord(task.name, -1, int(seed), False, unsafe=False, stop_reason="error",
-                             steps=steps, progress=0.0, seconds=time.perf_counter() - t0,
-                             clipped_actions=clipped, max_press_mm=max_press,
+                             steps=progress.steps, progress=0.0,
+                             seconds=time.perf_counter() - t0,
+                             clipped_actions=progress.clipped, max_press_mm=progress.max_press,
                              max_slip_m=ep.max_slip if ep else 0.0,
                              error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}")
