@@ -16,7 +16,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -31,7 +31,8 @@ from harness.tasks import TASKS
 from harness.tracking import Tracker, resolve_tracking_uri
 from harness.worker import EpisodeSpec, WorkerSpec
 from methods import METHODS
-from results.stats import summarise
+from methods.base import TrainContext
+from results.stats import matched_start, summarise
 
 
 class ConfigError(ValueError):
@@ -164,6 +165,10 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
         state.save()
     parent = state.data["parent_run_id"]
 
+    timing: dict[str, float] = {}
+    if getattr(METHODS.get(plan.worker.method), "trains", False):
+        plan, timing = train_method(plan, cfg, run_dir, output_dir, tracker, parent, echo)
+
     journal = Journal(run_dir / "journal.jsonl")
     wanted = [EpisodeSpec(t, i, eval_seed(cfg["seed"], i))
               for t in plan.tasks for i in range(plan.episodes)]
@@ -202,6 +207,10 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     journal.close()
 
     summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
+    if timing:  # a learned method: its wall time split, and the paired reference cohort
+        timing["evaluation_s"] = wall
+        summary["timing"] = timing
+        summary["matched"] = compare_with_reference(plan, wanted, journal, echo)
     summary_path = run_dir / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
@@ -209,12 +218,55 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     parent_metrics["eval/mean_success_rate"] = summary["mean_success_rate"]
     parent_metrics["eval/unsafe_rate"] = summary["unsafe_rate"]
     parent_metrics["eval/num_errors"] = summary["num_errors"]
+    for t, paired in summary.get("matched", {}).items():
+        parent_metrics.update({f"eval/{t}/{k}": v for k, v in paired.items() if v is not None})
+    parent_metrics.update({f"time/{k}": v for k, v in summary.get("timing", {}).items()})
     tracker.finish_parent(parent, parent_metrics, summary_path)
     state.data["status"] = "finished"
     state.save()
     echo(format_table(summary))
     echo(f"summary: {summary_path}")
     return summary_path
+
+
+def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
+                 parent: str, echo) -> tuple[Plan, dict[str, float]]:
+    """Train a learning method on training seeds before the protocol; the models it makes
+    go to every evaluation worker through its config. A resumed run reuses them."""
+    done = run_dir / "train" / "report.json"
+    if done.exists():
+        report = json.loads(done.read_text())
+        echo(f"reusing the trained {plan.worker.method} in {done.parent}")
+    else:
+        method = METHODS.get(plan.worker.method)(**plan.worker.method_config)
+        ctx = TrainContext(
+            sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
+            rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
+            work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
+            executor=plan.executor, workers=plan.workers,
+            log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
+            log_curve=lambda name, values: tracker.log_curve(parent, name, values),
+            log_artifact=lambda p, where=None: tracker.client.log_artifact(parent, str(p),
+                                                                            where))
+        echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
+        updates = method.learn(ctx)
+        report = {"updates": updates, "report": getattr(method, "report", {})}
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(json.dumps(report, indent=2, default=float))
+        tracker.client.log_artifact(parent, str(done))
+    config = {**plan.worker.method_config, **report["updates"]}
+    timing = dict(report["report"].get("timing", {}))
+    return replace(plan, worker=replace(plan.worker, method_config=config)), timing
+
+
+def compare_with_reference(plan: Plan, wanted: list[EpisodeSpec], journal: Journal, echo
+                           ) -> dict[str, dict]:
+    """The frozen reference on the very same starts: paired success difference, Rec, Pres."""
+    echo("running the frozen reference on the same starts (matched-start comparison)")
+    spec = replace(plan.worker, method="reference", method_config={})
+    ref = list(executors.run(plan.executor, spec, wanted, plan.workers))
+    return {t: matched_start(journal.for_task(t), [r for r in ref if r.task == t])
+            for t in plan.tasks}
 
 
 def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri: str,

@@ -157,12 +157,28 @@ class Tracker:
         for i in range(0, len(params), PARAM_BATCH):
             self.client.log_batch(run_id, params=params[i:i + PARAM_BATCH])
 
-    def _log_metrics(self, run_id: str, metrics: dict[str, float]) -> None:
+    def log_metrics(self, run_id: str, metrics: dict[str, float], step: int | None = None
+                    ) -> None:
+        """Metrics at a step (training curves) or at step 0."""
+        self._log_metrics(run_id, metrics, step or 0)
+
+    def log_curve(self, run_id: str, name: str, values: list[float]) -> None:
+        """A training curve in one batch: value k at step k."""
         import time
 
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        batch = [Metric(k, float(v), now, 0) for k, v in sorted(metrics.items())]
+        batch = [Metric(name, float(v), now, k) for k, v in enumerate(values)]
+        for i in range(0, len(batch), 500):
+            self.client.log_batch(run_id, metrics=batch[i:i + 500])
+
+    def _log_metrics(self, run_id: str, metrics: dict[str, float], step: int = 0) -> None:
+        import time
+
+        from mlflow.entities import Metric
+
+        now = int(time.time() * 1000)
+        batch = [Metric(k, float(v), now, step) for k, v in sorted(metrics.items())]
         for i in range(0, len(batch), 500):
             self.client.log_batch(run_id, metrics=batch[i:i + 500])

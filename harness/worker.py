@@ -10,9 +10,14 @@ from threadpoolctl import threadpool_limits
 
 from adapters import ADAPTERS
 from adapters.base import AdapterConfig
+from harness.branches import (
+    BranchGroupSpec,
+    ReferenceChunksSpec,
+    collect_group,
+    reference_chunks,
+)
 from harness.rollout import RolloutConfig, run_episode
 from harness.tasks import TASKS
-from harness.types import EpisodeRecord
 from methods import METHODS
 
 
@@ -35,6 +40,9 @@ class EpisodeSpec:
     seed: int
 
 
+Job = EpisodeSpec | BranchGroupSpec | ReferenceChunksSpec
+
+
 class EpisodeWorker:
     def __init__(self, spec: WorkerSpec) -> None:
         # One BLAS thread per worker: workers are the parallelism, and episodes only do
@@ -48,11 +56,21 @@ class EpisodeWorker:
         self.rollout = RolloutConfig(**spec.rollout)
         self._tasks: dict[str, Any] = {}
 
-    def __call__(self, ep: EpisodeSpec) -> EpisodeRecord:
-        if ep.task not in self._tasks:
-            self._tasks[ep.task] = TASKS.get(ep.task)()
-        rec = run_episode(self.sim, self._tasks[ep.task], self.method, ep.seed, self.rollout)
-        rec.index = ep.index
+    def _task(self, name: str):
+        if name not in self._tasks:
+            self._tasks[name] = TASKS.get(name)()
+        return self._tasks[name]
+
+    def __call__(self, job: Job) -> Any:
+        """An episode (-> EpisodeRecord), a branch group (-> BranchGroup) or a reference
+        run's chunks (-> list of (chunk, gripper command))."""
+        task = self._task(job.task)
+        if isinstance(job, BranchGroupSpec):
+            return collect_group(self.sim, task, job, self.rollout)
+        if isinstance(job, ReferenceChunksSpec):
+            return reference_chunks(self.sim, task, job, self.rollout)
+        rec = run_episode(self.sim, task, self.method, job.seed, self.rollout)
+        rec.index = job.index
         return rec
 
     def close(self) -> None:

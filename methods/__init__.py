@@ -5,4 +5,5 @@ from harness.registry import Registry
 METHODS = Registry("method", {
     "reference": "methods.reference:FrozenReference",
     "expert": "methods.reference:ScriptedExpert",
+    "vitar": "methods.vitar.method:ViTaR",
 })

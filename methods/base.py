@@ -9,6 +9,9 @@ the simulator; everything else must work from the Observation alone.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -18,6 +21,27 @@ from harness.types import Observation
 if TYPE_CHECKING:
     from adapters.base import SimAdapter
     from harness.tasks.base import Episode, Task
+
+
+@dataclass
+class TrainContext:
+    """What the harness gives a method that learns (`Method.learn`): where and how it may
+    run rollouts (training seeds only), where to keep what it makes, and the callbacks
+    through which it logs (methods never call the tracker themselves)."""
+
+    sim: str
+    engine: dict[str, Any]
+    control_hz: float
+    rollout: dict[str, Any]
+    tasks: tuple[str, ...]
+    seed: int
+    work_dir: Path  # this run's: trained models
+    cache_dir: Path  # shared across runs: reusable datasets (branch groups)
+    executor: str = "processes"
+    workers: int | None = None
+    log_metrics: Callable[[dict[str, float], int | None], None] = lambda m, step=None: None
+    log_curve: Callable[[str, list[float]], None] = lambda name, values: None
+    log_artifact: Callable[[Path, str | None], None] = lambda p, where=None: None
 
 
 class Method(ABC):
@@ -34,5 +58,7 @@ class Method(ABC):
     @abstractmethod
     def act(self, obs: Observation, reference_chunk: np.ndarray) -> np.ndarray: ...
 
-    def learn(self, context: Any) -> dict[str, float]:  # pragma: no cover - trainers override
+    def learn(self, context: TrainContext) -> dict[str, Any]:  # pragma: no cover - trainers
+        """Train on training seeds; return method-config updates (e.g. where the frozen
+        models are) that every evaluation worker will be built with."""
         raise NotImplementedError(f"method {self.name!r} does not train")

@@ -47,3 +47,34 @@ def summarise(records: Iterable[EpisodeRecord]) -> dict:
         "seconds_per_episode": sum(r.seconds for r in recs) / n if n else 0.0,
         "stop_reasons": dict(sorted(reasons.items())),
     }
+
+
+def matched_start(method: Iterable[EpisodeRecord], reference: Iterable[EpisodeRecord]
+                  ) -> dict:
+    """Paired comparison on the same starts (matched by seed): Rec = success where the
+    reference failed, Pres = success where it succeeded, the paired difference in success
+    rate with a 95% interval for matched pairs (Wald on the discordant pairs)."""
+    ref = {r.seed: r for r in reference}
+    pairs = [(r, ref[r.seed]) for r in method if r.seed in ref]
+    n = len(pairs)
+    if n == 0:
+        raise ValueError("no matched starts between the two runs")
+    failed = [m for m, r in pairs if not r.success]
+    kept = [m for m, r in pairs if r.success]
+    b = sum(m.success and not r.success for m, r in pairs)  # method only
+    c = sum(r.success and not m.success for m, r in pairs)  # reference only
+    diff = (b - c) / n
+    se = math.sqrt(max(0.0, b + c - (b - c) ** 2 / n)) / n
+    return {
+        "matched": n,
+        "reference_successes": sum(r.success for _, r in pairs),
+        "method_successes": sum(m.success for m, _ in pairs),
+        "rec": sum(m.success for m in failed) / len(failed) if failed else None,
+        "pres": sum(m.success for m in kept) / len(kept) if kept else None,
+        "unsafe": sum(m.unsafe for m, _ in pairs) / n,
+        "paired_difference": diff,
+        "paired_ci_low": diff - Z95 * se,
+        "paired_ci_high": diff + Z95 * se,
+        "method_only": b,
+        "reference_only": c,
+    }

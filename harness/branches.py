@@ -1,0 +1,196 @@
+"""Restored-state branch groups: the outcome evidence EGM and RAM learn from.
+
+A group starts from a reference rollout on a *training* seed: at a decision point (a step
+where both pads touch, drawn from a seeded stream) the full state is saved - the engine, the
+gel's springs, the task's episode record and the reference policy's own state. For every
+choice (the base, then each residual) the state is restored and checked, the choice is
+applied to every action of one chunk (residual d added to the reference's action), then the
+reference continues for up to 30 chunks, the branch capped at 70 chunks and at the task's
+horizon. Each branch records outcome, progress, safety, marker-based contact retention and
+the restoration check. Groups are plain data: saved, logged and reused without re-collection.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adapters.base import SimAdapter
+from harness.rollout import Progress, RolloutConfig, execute, observe
+from harness.tactile.descriptors import M_NAMES
+from harness.tasks.base import Task, task_rng
+from harness.types import PADS
+
+ACTIVE = [M_NAMES.index(f"{pad}/active") for pad in PADS]
+
+
+@dataclass(frozen=True)
+class ReferenceChunksSpec:
+    """Run the reference on one training seed and return its chunks (for the dictionary)."""
+
+    task: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class BranchGroupSpec:
+    task: str
+    index: int
+    seed: int  # a training seed
+    residuals: tuple[tuple[float, ...], ...]  # (K, 7) deltas d(u)
+    intervention_chunks: int = 1
+    continuation_chunks: int = 30
+    max_chunks: int = 70
+    restore_tolerance: float = 1e-4
+
+
+@dataclass
+class Decision:
+    """What a method may see at the decision point (decision-time observations only)."""
+
+    step: int  # policy steps since the hand-over
+    horizon: int
+    m: list[float]
+    z: list[float]
+    proprio: list[float]
+    reference_chunk: list[list[float]]
+    gripper_command: float
+
+
+@dataclass
+class Branch:
+    choice: int  # 0 = base, k = residual k - 1
+    success: bool
+    progress: float
+    unsafe: bool
+    stop_reason: str
+    steps: int
+    retention: float  # fraction of branch steps with markers active on both pads
+    restore_error: float
+    contact_match: bool
+
+
+@dataclass
+class BranchGroup:
+    task: str
+    index: int
+    seed: int
+    decision: Decision
+    branches: list[Branch] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "BranchGroup":
+        return BranchGroup(d["task"], d["index"], d["seed"], Decision(**d["decision"]),
+                           [Branch(**b) for b in d["branches"]])
+
+
+def reference_chunks(sim: SimAdapter, task: Task, spec: ReferenceChunksSpec,
+                     cfg: RolloutConfig) -> dict[str, Any]:
+    """{"seed", "chunks": [(chunk, gripper command when it was made)]} for every decision
+    of a reference run."""
+    ep = task.reset(sim, spec.seed)
+    ref = task.reference(sim, ep, task_rng(task.name, spec.seed, "reference"))
+    ref.chunk_size = cfg.chunk_size
+    out, progress, stop = [], Progress(), None
+    while progress.steps < task.horizon and stop is None:
+        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
+        out.append((chunk.tolist(), float(sim.gripper_command)))
+        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+    return {"seed": spec.seed, "chunks": out}
+
+
+def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
+    return tuple(tuple(sorted({c.body for c in sim.contacts(pad)})) for pad in PADS)
+
+
+def _start(sim: SimAdapter, task: Task, seed: int, cfg: RolloutConfig):
+    ep = task.reset(sim, seed)
+    ref = task.reference(sim, ep, task_rng(task.name, seed, "reference"))
+    ref.chunk_size = cfg.chunk_size
+    return ep, ref
+
+
+def _decision_step(sim: SimAdapter, task: Task, seed: int, cfg: RolloutConfig) -> int:
+    """A step of the reference run at which both pads touch the same body (the contact-rich
+    moments where a correction may matter), drawn from the seed's own stream."""
+    ep, ref = _start(sim, task, seed, cfg)
+    eligible, progress, stop = [], Progress(), None
+    while progress.steps < task.horizon - 1 and stop is None:
+        touch = _touching(sim)
+        if set(touch[0]) & set(touch[1]):
+            eligible.append(progress.steps)
+        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
+        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+    candidates = eligible or list(range(max(1, progress.steps)))
+    return int(task_rng(task.name, seed, "decision").choice(candidates))
+
+
+def collect_group(sim: SimAdapter, task: Task, spec: BranchGroupSpec,
+                  cfg: RolloutConfig) -> BranchGroup:
+    step = _decision_step(sim, task, spec.seed, cfg)
+    ep, ref = _start(sim, task, spec.seed, cfg)
+    progress = Progress()
+    for _ in range(step):
+        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
+        if execute(sim, task, ep, chunk[0], cfg, progress) is not None:
+            break
+    obs = observe(sim, task, ep)
+    saved = copy.deepcopy((ep, ref))  # task and policy state, restored with the engine
+    decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),
+                        obs.tactile.z.tolist(), obs.proprio().tolist(),
+                        np.asarray(copy.deepcopy(ref).act(obs), dtype=float).tolist(),
+                        float(sim.gripper_command))
+    snap = sim.snapshot()
+    before, touch = sim.state().pose_vector(), _touching(sim)
+    group = BranchGroup(task.name, spec.index, spec.seed, decision)
+    choices = [np.zeros(7)] + [np.asarray(d, dtype=float) for d in spec.residuals]
+    budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
+    for k, delta in enumerate(choices):
+        sim.restore(snap)
+        err = float(np.max(np.abs(sim.state().pose_vector() - before)))
+        ep_k, ref_k = copy.deepcopy(saved)
+        group.branches.append(_run_branch(sim, task, ep_k, ref_k, k, delta, spec, budget,
+                                          progress.steps, cfg, err, _touching(sim) == touch))
+    sim.release(snap)
+    return group
+
+
+def _run_branch(sim, task, ep, ref, k, delta, spec, budget, start_step, cfg, err, match
+                ) -> Branch:
+    progress, stop, held = Progress(), None, 0
+    limit = min(budget * cfg.chunk_size, task.horizon - start_step)
+    intervention = spec.intervention_chunks * cfg.chunk_size
+    while progress.steps < limit and stop is None:
+        obs = observe(sim, task, ep)
+        action = np.asarray(ref.act(obs), dtype=float)[0]
+        if progress.steps < intervention:
+            action = action + delta
+        stop = execute(sim, task, ep, action, cfg, progress)
+        m = sim.tactile_reading().m
+        held += int(m[ACTIVE[0]] > 0 and m[ACTIVE[1]] > 0)
+    stop = stop or "horizon"
+    return Branch(k, stop == "success", float(task.progress(sim, ep)),
+                  stop not in ("success", "horizon"), stop, progress.steps,
+                  held / max(1, progress.steps), err, bool(match))
+
+
+def save_groups(groups: list[BranchGroup], path: Path, meta: dict[str, Any]) -> Path:
+    """One JSON file: the groups with the configuration and seeds that made them."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"meta": meta, "groups": [g.to_dict() for g in groups]}))
+    tmp.replace(path)
+    return path
+
+
+def load_groups(path: Path) -> tuple[list[BranchGroup], dict[str, Any]]:
+    raw = json.loads(Path(path).read_text())
+    return [BranchGroup.from_dict(g) for g in raw["groups"]], raw["meta"]

@@ -1,0 +1,57 @@
+"""Offline diagnostics on held-out branch groups (never policy inputs).
+
+P>B / B>N: how often frozen EGM orders positive over base, base over negative. FPR at 80%
+recall of the adaptability gate. Off.T1: the selector's top-1 equals the best observed
+positive residual, over held-out groups that have one. Coverage and best gain describe the
+option set itself: does the dictionary contain a fix, and how large is it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from methods.vitar.targets import BASE, GroupTargets
+
+
+def ordering_accuracy(effects: np.ndarray, targets: list[GroupTargets]
+                      ) -> tuple[float | None, float | None]:
+    pb, bn = [], []
+    for e, t in zip(effects, targets):
+        for c in range(1, len(t.label)):
+            if t.label[c] == 1:
+                pb.append(e[c] > e[BASE])
+            elif t.label[c] == -1:
+                bn.append(e[BASE] > e[c])
+    return (float(np.mean(pb)) if pb else None, float(np.mean(bn)) if bn else None)
+
+
+def fpr_at_recall(scores: np.ndarray, labels: np.ndarray, recall: float = 0.8
+                  ) -> float | None:
+    """False-positive rate at the highest threshold whose recall reaches `recall`."""
+    pos, neg = scores[labels == 1], scores[labels == 0]
+    if not len(pos) or not len(neg):
+        return None
+    k = int(np.ceil(recall * len(pos)))
+    threshold = np.sort(pos)[::-1][k - 1]
+    return float(np.mean(neg >= threshold))
+
+
+def top1_agreement(choices: np.ndarray, targets: list[GroupTargets]) -> float | None:
+    hits = [c == t.target for c, t in zip(choices, targets) if t.adaptable]
+    return float(np.mean(hits)) if hits else None
+
+
+def option_coverage(targets: list[GroupTargets]) -> tuple[float, float | None]:
+    """(fraction of groups with a positive residual, mean best gain dq over those)."""
+    gains = [float(t.dq[1:].max()) for t in targets if t.adaptable]
+    return (len(gains) / max(1, len(targets)), float(np.mean(gains)) if gains else None)
+
+
+def summarise(effects: np.ndarray, gate: np.ndarray, choices: np.ndarray,
+              targets: list[GroupTargets]) -> dict[str, float | None]:
+    pb, bn = ordering_accuracy(effects, targets)
+    labels = np.array([int(t.adaptable) for t in targets])
+    coverage, gain = option_coverage(targets)
+    return {"p_gt_b": pb, "b_gt_n": bn, "fpr_at_80_recall": fpr_at_recall(gate, labels),
+            "off_t1": top1_agreement(choices, targets), "positive_coverage": coverage,
+            "best_gain": gain, "groups": float(len(targets))}

@@ -1,0 +1,48 @@
+"""The decision-time inputs: x_i (state), the candidate encoding, z_i (scale only).
+
+x_i = [m_i (unless w/o State), proprioception, instruction embedding, execution history,
+base-action encoding]. One function builds it from raw arrays, so branch groups (recorded
+at collection) and deployment (live observations) give the same vector. No camera features:
+the reference's perception already uses the cameras, and a CPU render per decision costs
+more than everything else here (README: "ViTaR here").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.tasks import TASKS
+
+
+def instruction_embedding(task: str) -> np.ndarray:
+    """One-hot over the registered tasks: the instruction identifies the task here."""
+    names = TASKS.names()
+    v = np.zeros(len(names))
+    v[names.index(task)] = 1.0
+    return v
+
+
+def base_action_encoding(chunk: np.ndarray, gripper_now: float, bounds: np.ndarray
+                         ) -> np.ndarray:
+    """Mean and first action of the reference chunk in bound units (gripper as the change
+    it asks for)."""
+    a = np.array(chunk, dtype=float)
+    a[:, 6] = a[:, 6] - gripper_now
+    return np.concatenate([a.mean(axis=0) / bounds, a[0] / bounds])
+
+
+def state_vector(m: np.ndarray, proprio: np.ndarray, task: str, step: int, horizon: int,
+                 last_residual: bool, chunk: np.ndarray, gripper_now: float,
+                 bounds: np.ndarray, use_m: bool = True) -> np.ndarray:
+    parts = [np.asarray(m, dtype=float)] if use_m else []
+    parts += [np.asarray(proprio, dtype=float), instruction_embedding(task),
+              [step / max(1, horizon), float(last_residual)],
+              base_action_encoding(chunk, gripper_now, bounds)]
+    return np.concatenate(parts).astype(np.float32)
+
+
+def candidate_vectors(residuals: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(1 + K, 8): [is_base, d / bounds] for the base and each residual."""
+    base = np.concatenate([[1.0], np.zeros(7)])
+    rows = [base] + [np.concatenate([[0.0], d / bounds]) for d in residuals]
+    return np.array(rows, dtype=np.float32)

@@ -1,0 +1,169 @@
+"""`method=vitar`: learn (dictionary -> branch groups -> EGM -> RAM, frozen), then deploy.
+
+learn() per task: the reference's chunks on training seeds fix the residual dictionary;
+branch groups on other training seeds (reused from the cache when the same ones exist);
+EGM and RAM trained on the first `groups`, diagnostics on the held-out rest; the frozen
+policy saved where every evaluation worker loads it. act(): decision-time observations
+only; a selected residual is added, scaled, to every action of one chunk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness import executors
+from harness.branches import BranchGroupSpec, ReferenceChunksSpec, load_groups, save_groups
+from harness.protocol import train_seed
+from harness.rollout import RolloutConfig
+from harness.types import Observation
+from harness.worker import WorkerSpec
+from methods.base import Method, TrainContext
+from methods.vitar import diagnostics
+from methods.vitar.config import ViTaRConfig
+from methods.vitar.dictionary import (
+    chunk_motion,
+    random_dictionary,
+    safety_bounds,
+    structured_dictionary,
+)
+from methods.vitar.features import state_vector
+from methods.vitar.policy import TaskPolicy
+from methods.vitar.targets import BASE
+from methods.vitar.train import evidence, task_data, train_egm, train_ram
+
+GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
+
+
+class ViTaR(Method):
+    name = "vitar"
+    trains = True
+
+    def __init__(self, model_dir: str | None = None, **config: Any) -> None:
+        super().__init__(**config)
+        self.cfg = ViTaRConfig.from_dict(config)
+        self.model_dir = Path(model_dir) if model_dir else None
+        self._policies: dict[str, TaskPolicy] = {}
+        self.report: dict[str, Any] = {}
+
+    # ================================================================== learning
+    def learn(self, ctx: TrainContext) -> dict[str, Any]:
+        rollout = RolloutConfig(**ctx.rollout)
+        bounds = safety_bounds(rollout)
+        spec = WorkerSpec(sim=ctx.sim, control_hz=ctx.control_hz, engine=ctx.engine,
+                          method="reference", rollout=ctx.rollout)
+        timing = {"collection_s": 0.0, "training_s": 0.0}
+        for task in ctx.tasks:
+            t0 = time.perf_counter()
+            residuals, names = self._dictionary(task, ctx, spec, bounds)
+            groups = self._groups(task, ctx, spec, residuals, names)
+            timing["collection_s"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            self.report[task] = self._train_task(task, ctx, groups, residuals, names, bounds)
+            timing["training_s"] += time.perf_counter() - t0
+        self.report["timing"] = timing
+        ctx.log_metrics({f"time/{k}": v for k, v in timing.items()}, None)
+        return {"model_dir": str(ctx.work_dir)}
+
+    def _dictionary(self, task: str, ctx: TrainContext, spec: WorkerSpec, bounds: np.ndarray
+                    ) -> tuple[np.ndarray, list[str]]:
+        size, fraction = self.cfg.branches.residuals_per_group, self.cfg.residual_fraction
+        if self.cfg.option_set == "random":
+            return random_dictionary(size, fraction, bounds, seed=ctx.seed)
+        jobs = [ReferenceChunksSpec(task, train_seed(ctx.seed, i))
+                for i in range(self.cfg.training_episodes)]
+        # results arrive in any order: sort by seed so the sums are bit-identical
+        runs = sorted(executors.run(ctx.executor, spec, jobs, ctx.workers),
+                      key=lambda r: r["seed"])
+        motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
+        return structured_dictionary(motions, size, fraction, bounds)
+
+    def _groups(self, task: str, ctx: TrainContext, spec: WorkerSpec, residuals: np.ndarray,
+                names: list[str]):
+        b = self.cfg.branches
+        n = b.groups + b.held_out_groups
+        key = json.dumps({"sim": ctx.sim, "engine": ctx.engine, "hz": ctx.control_hz,
+                          "rollout": ctx.rollout, "task": task, "seed": ctx.seed, "n": n,
+                          "residuals": np.round(residuals, 12).tolist(),
+                          "branches": [b.intervention_chunks, b.continuation_chunks,
+                                       b.max_chunks]}, sort_keys=True)
+        path = ctx.cache_dir / f"branches_{task}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.json"
+        if path.exists():
+            groups, _ = load_groups(path)
+            return groups
+        jobs = [BranchGroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
+                                tuple(map(tuple, residuals)), b.intervention_chunks,
+                                b.continuation_chunks, b.max_chunks, b.restore_tolerance)
+                for g in range(n)]
+        groups = sorted(executors.run(ctx.executor, spec, jobs, ctx.workers),
+                        key=lambda g: g.index)
+        save_groups(groups, path, {"key": json.loads(key), "names": names,
+                                   "seeds": [j.seed for j in jobs]})
+        ctx.log_artifact(path, "branch_groups")
+        return groups
+
+    def _train_task(self, task: str, ctx: TrainContext, groups, residuals: np.ndarray,
+                    names: list[str], bounds: np.ndarray) -> dict[str, Any]:
+        train, held = groups[:self.cfg.branches.groups], groups[self.cfg.branches.groups:]
+        data = task_data(train, residuals, bounds, self.cfg)
+        egm, egm_curve = train_egm(data, self.cfg)
+        ram = train_ram(data, evidence(egm, data.x, data.candidates), self.cfg)
+        policy = TaskPolicy(self.cfg, residuals, names, data.candidates, egm, ram.selector,
+                            ram.scale)
+        path = policy.save(ctx.work_dir / f"{task}.pt")
+        ctx.log_artifact(path, "models")
+        ctx.log_curve(f"train/{task}/egm_loss", egm_curve)
+        for name, curve in ram.curves.items():
+            ctx.log_curve(f"train/{task}/ram_{name}_loss", curve)
+        report = {"residuals": names, "train_groups": len(train)}
+        for label, part in (("train", train), ("held_out", held)):
+            if part:
+                report[label] = self._diagnose(policy, part, residuals, bounds)
+                ctx.log_metrics({f"diag/{task}/{label}/{k}": v
+                                 for k, v in report[label].items() if v is not None}, None)
+        return report
+
+    def _diagnose(self, policy: TaskPolicy, groups, residuals, bounds) -> dict[str, Any]:
+        data = task_data(groups, residuals, bounds, self.cfg)
+        ev = evidence(policy.egm, data.x, data.candidates)
+        choices = np.array([policy.choose(x.numpy())[0] for x in data.x])
+        return diagnostics.summarise(ev.effects, ev.gate, choices, data.targets)
+
+    # ================================================================== deployment
+    def _policy(self, task: str) -> TaskPolicy:
+        if task not in self._policies:
+            if self.model_dir is None:
+                raise RuntimeError("vitar has no trained models: run learn() first "
+                                   "(harness run method=vitar does)")
+            self._policies[task] = TaskPolicy.load(self.model_dir / f"{task}.pt")
+        return self._policies[task]
+
+    def begin_episode(self, task, ep, sim) -> None:
+        self._task, self._horizon = task.name, task.horizon
+        self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
+        self.decisions = {"residual": 0, "base": 0}
+
+    def act(self, obs: Observation, reference_chunk: np.ndarray) -> np.ndarray:
+        if self._pending > 0:  # the chosen residual lasts its whole chunk
+            self._pending -= 1
+            return reference_chunk + self._delta
+        policy = self._policy(self._task)
+        bounds = safety_bounds()
+        x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
+                         self._last_residual, reference_chunk, obs.robot.gripper_command,
+                         bounds, self.cfg.use_m)
+        choice, _ = policy.choose(x)
+        self._last_residual = choice != BASE
+        if choice == BASE:
+            self.decisions["base"] += 1
+            return reference_chunk
+        self.decisions["residual"] += 1
+        alpha = policy.gain(x, choice, lambda: obs.tactile.z)
+        self._delta = alpha * policy.residuals[choice - 1]
+        self._pending = self.cfg.branches.intervention_chunks * len(reference_chunk) - 1
+        return reference_chunk + self._delta
