@@ -80,11 +80,26 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"rollout: {exc}") from exc
     method_cfg = {k: v for k, v in cfg["method"].items() if k != "name"}
+    try:  # a method validates its own settings (cheap: nothing is loaded or trained here)
+        METHODS.get(cfg["method"]["name"])(**method_cfg)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"method {cfg['method']['name']}: {exc}") from exc
     worker = WorkerSpec(sim=cfg["sim"]["name"], control_hz=float(cfg["sim"]["control_hz"]),
                         engine=dict(cfg["sim"].get("engine") or {}),
                         method=cfg["method"]["name"], method_config=method_cfg,
                         rollout=dict(cfg["rollout"]))
     return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers)
+
+
+def name_variant(cfg: dict[str, Any]) -> None:
+    """An ablation run without a variant name gets one from its non-default settings, so no
+    ablation is ever logged as `default`."""
+    if cfg.get("variant", "default") != "default":
+        return
+    namer = getattr(METHODS.get(cfg["method"]["name"]), "variant_of", None)
+    if namer is not None:
+        cfg["variant"] = namer({k: v for k, v in cfg["method"].items() if k != "name"}) or \
+            "default"
 
 
 def default_run_name(cfg: dict[str, Any]) -> str:
@@ -150,6 +165,7 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
         plan = plan_run(cfg)
     else:
         plan = plan_run(cfg)
+        name_variant(cfg)
         name = cfg.get("run_name") or default_run_name(cfg)
         run_dir = output_dir / name
         state = RunState.create(run_dir / "run.json", cfg, name)
@@ -246,8 +262,7 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             executor=plan.executor, workers=plan.workers,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
             log_curve=lambda name, values: tracker.log_curve(parent, name, values),
-            log_artifact=lambda p, where=None: tracker.client.log_artifact(parent, str(p),
-                                                                            where))
+            log_artifact=lambda p, where=None: tracker.log_path(parent, p, where))
         echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
         updates = method.learn(ctx)
         report = {"updates": updates, "report": getattr(method, "report", {})}

@@ -162,6 +162,13 @@ class Tracker:
         """Metrics at a step (training curves) or at step 0."""
         self._log_metrics(run_id, metrics, step or 0)
 
+    def log_path(self, run_id: str, path: Path, where: str | None = None) -> None:
+        """A file, or a whole directory (an MLflow model, say), as artifacts."""
+        if Path(path).is_dir():
+            self.client.log_artifacts(run_id, str(path), where)
+        else:
+            self.client.log_artifact(run_id, str(path), where)
+
     def log_curve(self, run_id: str, name: str, values: list[float]) -> None:
         """A training curve in one batch: value k at step k."""
         import time

@@ -29,10 +29,11 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
     ("protocol=quick", "unknown protocol 'quick'; valid: full, smoke"),
     ("executor.workers=0", "executor.workers must be a positive integer"),
     ("nonsense=1", "Could not override 'nonsense'"),
+    ("method=vitar method.ram=best", "vitar ram 'best' is not one of: egm_greedy"),
 ])
 def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, needle):
     out = tmp_path / "out"
-    res = harness("run", override, f"output_dir={out}", cwd=tmp_path)
+    res = harness("run", *override.split(), f"output_dir={out}", cwd=tmp_path)
     assert res.returncode == 2, res.stderr
     assert needle in res.stderr
     assert not out.exists(), "a rejected run must not create its output folder or store"
@@ -148,3 +149,45 @@ def test_tactile_rejects_an_unknown_simulator_before_writing(tmp_path):
     res = harness("tactile", "sims=[gazebo]", f"output_dir={tmp_path / 'out'}", cwd=tmp_path)
     assert res.returncode == 2 and "gazebo" in res.stderr and "pybullet" in res.stderr
     assert not (tmp_path / "out").exists()
+
+
+TINY_VITAR = ["method=vitar", "tasks=[lift_can]", "episodes=3", "executor=serial",
+              "method.training_episodes=3", "method.branches.groups=6",
+              "method.branches.held_out_groups=2", "method.train.epochs=30"]
+
+
+def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_path):
+    out = tmp_path / "out"
+    runs = []
+    for k in range(2):
+        res = harness("run", *TINY_VITAR, f"output_dir={out}", f"run_name=v{k}", cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        runs.append(json.loads((out / f"v{k}" / "summary.json").read_text()))
+    first, second = runs
+    assert set(first["timing"]) == {"collection_s", "training_s", "evaluation_s"}
+    paired = first["matched"]["lift_can"]
+    assert paired["matched"] == 3 and -1 <= paired["paired_difference"] <= 1
+    # the branch groups are a dataset: collected once, reused by the second run
+    assert len(list((out / "datasets").glob("branches_lift_can_*.json"))) == 1
+    import torch
+
+    a = torch.load(out / "v0" / "train" / "lift_can.pt", weights_only=False)
+    b = torch.load(out / "v1" / "train" / "lift_can.pt", weights_only=False)
+    for part in ("egm", "selector", "scale"):
+        for key in a[part]:
+            assert torch.equal(a[part][key], b[part][key]), (part, key)
+    records = [[json.loads(line)["success"] for line in
+                (out / f"v{k}" / "journal.jsonl").read_text().splitlines()] for k in range(2)]
+    assert records[0] == records[1]
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    parent = client.get_run(first["mlflow"]["parent_run_id"])
+    assert parent.data.tags["variant"].startswith("training_episodes=3")  # named, not default
+    curve = client.get_metric_history(parent.info.run_id, "train/lift_can/egm_loss")
+    assert len(curve) == 30
+    assert "diag/lift_can/held_out/positive_coverage" in parent.data.metrics
+    assert "eval/lift_can/paired_difference" in parent.data.metrics
+    models = [a.path for a in client.list_artifacts(parent.info.run_id, "models/lift_can/egm")]
+    assert "models/lift_can/egm/MLmodel" in models

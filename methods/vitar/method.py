@@ -40,6 +40,32 @@ from methods.vitar.train import evidence, task_data, train_egm, train_ram
 GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
 
 
+def save_mlflow_model(module, path: Path) -> Path:
+    """A frozen network as an MLflow model directory (loadable with mlflow.pytorch)."""
+    import shutil
+
+    import mlflow.pytorch
+
+    if path.exists():
+        shutil.rmtree(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # pickle format: pt2 would need an example input per network; requirements given so
+    # MLflow does not spend seconds inferring them.
+    mlflow.pytorch.save_model(module, str(path), serialization_format="pickle",
+                              pip_requirements=["torch==2.13.0"])
+    return path
+
+
+def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    out = []
+    for key in a:
+        if isinstance(a[key], dict):
+            out += _differences(a[key], b[key], f"{prefix}{key}.")
+        elif a[key] != b[key]:
+            out.append((f"{prefix}{key}", a[key]))
+    return out
+
+
 class ViTaR(Method):
     name = "vitar"
     trains = True
@@ -50,6 +76,14 @@ class ViTaR(Method):
         self.model_dir = Path(model_dir) if model_dir else None
         self._policies: dict[str, TaskPolicy] = {}
         self.report: dict[str, Any] = {}
+
+    @staticmethod
+    def variant_of(config: dict[str, Any]) -> str | None:
+        """A name for the settings that differ from the paper's defaults (the `variant`
+        tag when the user gives none), e.g. 'ram=two_stage,use_z=False'."""
+        ours = ViTaRConfig.from_dict({k: v for k, v in config.items() if k != "model_dir"})
+        diffs = _differences(ours.to_dict(), ViTaRConfig().to_dict())
+        return ",".join(f"{k}={v}" for k, v in diffs) or None
 
     # ================================================================== learning
     def learn(self, ctx: TrainContext) -> dict[str, Any]:
@@ -117,6 +151,10 @@ class ViTaR(Method):
                             ram.scale)
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
+        for label, module in (("egm", egm), ("selector", ram.selector), ("scale", ram.scale)):
+            if module is not None:
+                ctx.log_artifact(save_mlflow_model(module, ctx.work_dir / "mlflow" / task /
+                                                   label), f"models/{task}/{label}")
         ctx.log_curve(f"train/{task}/egm_loss", egm_curve)
         for name, curve in ram.curves.items():
             ctx.log_curve(f"train/{task}/ram_{name}_loss", curve)

@@ -1,0 +1,167 @@
+"""ViTaR's supervision, learning and determinism (methods/vitar/)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from harness.branches import Branch, BranchGroup, Decision
+from methods.vitar import diagnostics
+from methods.vitar.config import ScoreConfig, ViTaRConfig
+from methods.vitar.dictionary import (
+    chunk_motion,
+    random_dictionary,
+    safety_bounds,
+    structured_dictionary,
+)
+from methods.vitar.targets import alpha_target, group_targets, ordinal_ranks, scores
+from methods.vitar.train import evidence, task_data, train_egm, train_ram
+
+W = ScoreConfig()  # success 1, progress .5, unsafe -.5, retention .2, restoration .1
+BOUNDS = safety_bounds()
+
+
+def branch(choice, success=False, progress=0.0, unsafe=False, retention=1.0, err=0.0,
+           match=True) -> Branch:
+    return Branch(choice, success, progress, unsafe, "x", 10, retention, err, match)
+
+
+def decision(m0: float = 0.0) -> Decision:
+    m = [0.0] * 21
+    m[0] = m0
+    return Decision(3, 100, m, [0.0] * 45, [0.5, 0.0, 0.1, 0, 0, 0, 1, 0.02, 0.02],
+                    [[0.0] * 6 + [0.02]] * 8, 0.02)
+
+
+def group(branches, m0: float = 0.0, index: int = 0) -> BranchGroup:
+    return BranchGroup("lift_can", index, index, decision(m0), branches)
+
+
+def test_scores_are_the_weighted_features():
+    g = group([branch(0, progress=0.4), branch(1, success=True, progress=1.0),
+               branch(2, unsafe=True, progress=0.2, retention=0.5)])
+    # base: .5*.4 + .2*1 + .1 = .5; r1: 1 + .5 + .2 + .1 = 1.8; r2: .1 - .5 + .1 + .1 = -.2
+    np.testing.assert_allclose(scores(g, W, 1e-4), [0.5, 1.8, -0.2])
+
+
+def test_labels_pairs_and_weights_by_hand():
+    g = group([branch(0, progress=0.4),                        # q = 0.50
+               branch(1, success=True, progress=1.0),          # q = 1.80  positive
+               branch(2, progress=0.46),                       # q = 0.53  neutral
+               branch(3, unsafe=True, progress=0.2, retention=0.5),  # q = -0.2 negative
+               branch(4, success=True, progress=1.0, err=0.1)])  # restore failed: q = 1.70
+    t = group_targets(g, W, tolerance=1e-4)
+    np.testing.assert_allclose(t.dq, [0.0, 1.3, 0.03, -0.7, 1.2])
+    assert t.label.tolist() == [0, 1, 0, -1, 1]
+    assert t.kappa.tolist() == [1.0, 1.0, 1.0, 1.0, 0.25]
+    pairs = {(hi, lo): w for hi, lo, w in t.pairs}
+    assert set(pairs) == {(1, 0), (4, 0), (0, 3), (1, 2), (4, 2)}  # neutral vs base: none
+    assert pairs[(1, 0)] == pytest.approx(1.3)
+    assert pairs[(4, 0)] == pytest.approx(1.2 * 0.25)
+    assert pairs[(0, 3)] == pytest.approx(0.7)
+    assert pairs[(1, 2)] == pytest.approx(1.27)
+    assert pairs[(4, 2)] == pytest.approx(1.17 * 0.25)
+    assert t.adaptable and t.target == 1  # the best positive by dq
+
+
+def test_gap_below_delta_is_lifted_to_delta_and_variants_drop_weights():
+    # q: base .3, r1 .36 (positive, dq .06), r2 .34 (neutral): the r1 > r2 gap .02 -> delta
+    g = group([branch(0), branch(1, progress=0.12), branch(2, progress=0.08)])
+    t = group_targets(g, W, 1e-4)
+    assert [(hi, lo) for hi, lo, _ in t.pairs] == [(1, 0), (1, 2)]
+    assert [w for *_, w in t.pairs] == [pytest.approx(0.06), pytest.approx(0.05)]
+    assert [w for *_, w in group_targets(g, W, 1e-4, gap_weight=False).pairs] == [1.0, 1.0]
+    # a positive whose restoration check failed: downweighted, or dropped when strict
+    failed = group([branch(0), branch(1, progress=0.4, err=1.0)])  # q .4 vs .3
+    assert group_targets(failed, W, 1e-4).pairs == [(1, 0, pytest.approx(0.1 * 0.25))]
+    assert group_targets(failed, W, 1e-4, restoration="strict_pass").pairs == []
+    assert group_targets(failed, W, 1e-4, restoration="none").pairs == [
+        (1, 0, pytest.approx(0.1))]
+
+
+def test_no_positive_means_base_target_and_not_adaptable():
+    t = group_targets(group([branch(0, progress=0.5), branch(1, progress=0.5)]), W, 1e-4)
+    assert not t.adaptable and t.target == 0 and t.pairs == []
+
+
+def test_ranks_and_gain_target():
+    np.testing.assert_allclose(ordinal_ranks(np.array([0.3, -1.0, 2.0])), [0.5, 0.0, 1.0])
+    assert alpha_target(0, np.ones(3), np.ones(3), 0.5, 0.15) == 0.0
+    assert alpha_target(2, np.array([0, .5, 1.0]), np.array([0, 1.0, .5]), 0.5, 0.15) == 0.75
+    assert alpha_target(1, np.zeros(3), np.zeros(3), 0.5, 0.15) == 0.15  # floor tau_a
+
+
+def test_dictionary_keeps_predominant_signed_coordinates_at_the_shared_bound():
+    chunk = np.zeros((4, 7))
+    chunk[:, 2] = 0.01  # lifting
+    chunk[:, 6] = [0.03, 0.025, 0.02, 0.02]  # closing from 0.039
+    motion = chunk_motion(chunk, 0.039)
+    np.testing.assert_allclose(motion[:, 6], [-0.009, -0.005, -0.005, 0.0])
+    d, names = structured_dictionary([motion], 2, 0.25, BOUNDS)
+    assert names == ["+dz", "-gripper"]
+    np.testing.assert_allclose(d[0], [0, 0, 0.0075, 0, 0, 0, 0])
+    np.testing.assert_allclose(d[1], [0, 0, 0, 0, 0, 0, -0.005])
+    r, _ = random_dictionary(2, 0.25, BOUNDS, seed=3)
+    np.testing.assert_allclose(np.linalg.norm(r / BOUNDS, axis=1), 0.25)  # matched norm
+
+
+def planted_groups(n: int) -> list[BranchGroup]:
+    """Residual 1 helps exactly when m[0] > 0 (say, shear on the left pad); residual 2
+    always hurts; residual 3 is neutral."""
+    rng = np.random.default_rng(0)
+    out = []
+    for i in range(n):
+        m0 = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.5))
+        helps = m0 > 0
+        out.append(group([branch(0, progress=0.5), branch(1, success=helps, progress=1.0 if
+                          helps else 0.5), branch(2, unsafe=True), branch(3, progress=0.5)],
+                         m0, index=i))
+    return out
+
+
+def test_egm_learns_a_planted_preference_and_ram_selects_it():
+    cfg = ViTaRConfig(train=ViTaRConfig().train.__class__(epochs=150))
+    residuals = np.eye(7)[[2, 6, 0]] * 0.25 * BOUNDS
+    train, held = planted_groups(60), planted_groups(80)[60:]
+    data = task_data(train, residuals, BOUNDS, cfg)
+    egm, curve = train_egm(data, cfg)
+    assert curve[-1] < 0.5 * curve[0]
+    held_data = task_data(held, residuals, BOUNDS, cfg)
+    ev = evidence(egm, held_data.x, held_data.candidates)
+    pb, bn = diagnostics.ordering_accuracy(ev.effects, held_data.targets)
+    assert pb >= 0.9 and bn >= 0.9
+    labels = np.array([int(t.adaptable) for t in held_data.targets])
+    assert diagnostics.fpr_at_recall(ev.gate, labels) <= 0.2
+    ram = train_ram(data, evidence(egm, data.x, data.candidates), cfg)
+    from methods.vitar.train import selector_input
+
+    with torch.no_grad():
+        logits = ram.selector(selector_input(held_data.x, held_data.candidates, ev, "full"))
+    choices = logits.argmax(dim=1).numpy()
+    assert diagnostics.top1_agreement(choices, held_data.targets) >= 0.9
+    base_when_no_help = [c == 0 for c, t in zip(choices, held_data.targets) if not t.adaptable]
+    assert np.mean(base_when_no_help) >= 0.9
+
+
+def test_retraining_with_the_same_seed_gives_identical_models():
+    cfg = ViTaRConfig(train=ViTaRConfig().train.__class__(epochs=20))
+    residuals = np.eye(7)[[2, 6, 0]] * 0.25 * BOUNDS
+    data = task_data(planted_groups(30), residuals, BOUNDS, cfg)
+    runs = []
+    for _ in range(2):
+        egm, _ = train_egm(data, cfg)
+        ram = train_ram(data, evidence(egm, data.x, data.candidates), cfg)
+        runs.append([egm.state_dict(), ram.selector.state_dict(), ram.scale.state_dict()])
+    for a, b in zip(*runs):
+        for key in a:
+            assert torch.equal(a[key], b[key]), key
+
+
+def test_bad_switches_are_refused_with_the_valid_values():
+    with pytest.raises(ValueError, match="ram 'best'.*two_stage"):
+        ViTaRConfig(ram="best")
+    with pytest.raises(ValueError, match="unknown vitar setting.*'colour'"):
+        ViTaRConfig.from_dict({"colour": 1})
+    with pytest.raises(ValueError, match="unknown vitar train setting.*'lr2'"):
+        ViTaRConfig.from_dict({"train": {"lr2": 1}})
