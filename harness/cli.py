@@ -9,6 +9,8 @@
                                   (sims=[...] tasks=[...] episodes=N workers=N ...)
     harness tactile [KEY=VALUE]   the tactile model's checks and picture strip per simulator
                                   (sims=[...] presses=N slip_seeds=N output_dir=...)
+    harness ablations [KEY=VALUE] ViTaR's ablations, each a tracked run, and their table
+                                  (names=[full,wo_tac,...] plus any `run` override)
 
 Any bad value exits with status 2 and a message naming it and what is valid, before
 anything is written.
@@ -142,8 +144,18 @@ def cmd_tactile(overrides: list[str]) -> int:
                            overrides)
 
 
+def cmd_ablations(overrides: list[str]) -> int:
+    from results.ablations import run_ablations
+
+    try:
+        run_ablations(overrides)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,
-            "parity": cmd_parity, "tactile": cmd_tactile}
+            "parity": cmd_parity, "tactile": cmd_tactile, "ablations": cmd_ablations}
 
 
 def main(argv: list[str] | None = None) -> int:

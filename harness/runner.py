@@ -12,11 +12,12 @@ re-run or duplicated, so the final numbers equal an uninterrupted run's.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,7 @@ from harness.registry import UnknownName
 from harness.rollout import RolloutConfig
 from harness.tasks import TASKS
 from harness.tracking import Tracker, resolve_tracking_uri
+from harness.types import EpisodeRecord
 from harness.worker import EpisodeSpec, WorkerSpec
 from methods import METHODS
 from methods.base import TrainContext
@@ -226,7 +228,8 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     if timing:  # a learned method: its wall time split, and the paired reference cohort
         timing["evaluation_s"] = wall
         summary["timing"] = timing
-        summary["matched"] = compare_with_reference(plan, wanted, journal, echo)
+        summary["matched"] = compare_with_reference(plan, wanted, journal,
+                                                    output_dir / "datasets", echo)
     summary_path = run_dir / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
@@ -274,12 +277,21 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
     return replace(plan, worker=replace(plan.worker, method_config=config)), timing
 
 
-def compare_with_reference(plan: Plan, wanted: list[EpisodeSpec], journal: Journal, echo
-                           ) -> dict[str, dict]:
-    """The frozen reference on the very same starts: paired success difference, Rec, Pres."""
-    echo("running the frozen reference on the same starts (matched-start comparison)")
+def compare_with_reference(plan: Plan, wanted: list[EpisodeSpec], journal: Journal,
+                           cache_dir: Path, echo) -> dict[str, dict]:
+    """The frozen reference on the very same starts: paired success difference, Rec, Pres.
+    Its episodes are cached by (simulator settings, starts): ablations share them."""
     spec = replace(plan.worker, method="reference", method_config={})
-    ref = list(executors.run(plan.executor, spec, wanted, plan.workers))
+    key = hashlib.sha1(json.dumps([asdict(spec), [asdict(e) for e in wanted]],
+                                  sort_keys=True).encode()).hexdigest()[:12]
+    path = cache_dir / f"reference_episodes_{key}.json"
+    if path.exists():
+        ref = [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
+    else:
+        echo("running the frozen reference on the same starts (matched-start comparison)")
+        ref = list(executors.run(plan.executor, spec, wanted, plan.workers))
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps([r.to_dict() for r in ref]))
     return {t: matched_start(journal.for_task(t), [r for r in ref if r.task == t])
             for t in plan.tasks}
 

@@ -165,3 +165,21 @@ def test_bad_switches_are_refused_with_the_valid_values():
         ViTaRConfig.from_dict({"colour": 1})
     with pytest.raises(ValueError, match="unknown vitar train setting.*'lr2'"):
         ViTaRConfig.from_dict({"train": {"lr2": 1}})
+
+
+def test_every_ablation_is_a_valid_config_and_names_are_checked():
+    from harness.cli import compose
+    from methods.vitar.method import ViTaR
+    from results.ablations import ABLATIONS, parse
+
+    seen = set()
+    for name, overrides in ABLATIONS.items():
+        cfg = compose(["method=vitar", *overrides])
+        settings = {k: v for k, v in cfg["method"].items() if k != "name"}
+        variant = ViTaR.variant_of(settings)
+        assert (variant is None) == (name == "full")
+        seen.add(variant)
+    assert len(seen) == len(ABLATIONS)  # no two ablations are the same run
+    assert parse(["names=[wo_tac]", "episodes=5"]) == (["wo_tac"], ["episodes=5"])
+    with pytest.raises(ValueError, match="unknown ablation"):
+        parse(["names=[wo_touch]"])
