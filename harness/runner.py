@@ -227,9 +227,11 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
     if timing:  # a learned method: its wall time split, and the paired reference cohort
         timing["evaluation_s"] = wall
-        summary["timing"] = timing
+        t_ref = time.perf_counter()
         summary["matched"] = compare_with_reference(plan, wanted, journal,
                                                     output_dir / "datasets", echo)
+        timing["matched_reference_s"] = time.perf_counter() - t_ref
+        summary["timing"] = timing
     summary_path = run_dir / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]

@@ -164,7 +164,8 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
         assert res.returncode == 0, res.stderr
         runs.append(json.loads((out / f"v{k}" / "summary.json").read_text()))
     first, second = runs
-    assert set(first["timing"]) == {"collection_s", "training_s", "evaluation_s"}
+    assert set(first["timing"]) == {"collection_s", "training_s", "evaluation_s",
+                                    "matched_reference_s"}
     paired = first["matched"]["lift_can"]
     assert paired["matched"] == 3 and -1 <= paired["paired_difference"] <= 1
     # the branch groups are a dataset: collected once, reused by the second run

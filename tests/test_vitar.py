@@ -183,3 +183,26 @@ def test_every_ablation_is_a_valid_config_and_names_are_checked():
     assert parse(["names=[wo_tac]", "episodes=5"]) == (["wo_tac"], ["episodes=5"])
     with pytest.raises(ValueError, match="unknown ablation"):
         parse(["names=[wo_touch]"])
+
+
+def test_egm_loss_matches_the_weighted_bradley_terry_formula_by_hand():
+    from methods.vitar.train import egm_loss
+
+    g = group([branch(0, progress=0.4), branch(1, success=True, progress=1.0),
+               branch(2, unsafe=True, progress=0.2, retention=0.5)])  # q .5, 1.8, -.2
+    data = task_data([g], np.eye(7)[[2, 6]] * 0.25 * BOUNDS, BOUNDS, ViTaRConfig())
+
+    class Fixed(torch.nn.Module):
+        def forward(self, x, candidates):
+            return torch.tensor([[0.2, 1.0, -0.5]]), torch.tensor([0.3])
+
+    loss = float(egm_loss(Fixed(), data, torch.tensor([0]), ViTaRConfig()))
+    # pairs: (1 > 0) weight 1.3, (0 > 2) weight 0.7; adaptable -> BCE target 1
+    rank = (1.3 * -np.log(1 / (1 + np.exp(-(1.0 - 0.2))))
+            + 0.7 * -np.log(1 / (1 + np.exp(-(0.2 + 0.5))))) / 2
+    adapt = -np.log(1 / (1 + np.exp(-0.3)))
+    assert loss == pytest.approx(rank + adapt, rel=1e-6)
+    raw = float(egm_loss(Fixed(), data, torch.tensor([0]),
+                         ViTaRConfig(egm_loss="raw_score")))
+    mse = np.mean((np.array([0.2, 1.0, -0.5]) - np.array([0.5, 1.8, -0.2])) ** 2)
+    assert raw == pytest.approx(mse + adapt, rel=1e-6)
