@@ -127,8 +127,9 @@ class ViTaR(Method):
                           "branches": [b.intervention_chunks, b.continuation_chunks,
                                        b.max_chunks]}, sort_keys=True)
         path = ctx.cache_dir / f"branches_{task}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.json"
-        if path.exists():
+        if path.exists():  # the same groups exist: reuse them (and log which ones)
             groups, _ = load_groups(path)
+            ctx.log_artifact(path, "branch_groups")
             return groups
         jobs = [BranchGroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
                                 tuple(map(tuple, residuals)), b.intervention_chunks,
