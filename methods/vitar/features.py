@@ -9,17 +9,23 @@ more than everything else here (README: "ViTaR here").
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 from harness.tasks import TASKS
 
+INSTRUCTION_DIM = 16
+
 
 def instruction_embedding(task: str) -> np.ndarray:
-    """One-hot over the registered tasks: the instruction identifies the task here."""
-    names = TASKS.names()
-    v = np.zeros(len(names))
-    v[names.index(task)] = 1.0
-    return v
+    """A fixed-size bag of hashed words of the task's instruction (a stand-in for a
+    language embedding). Fixed size on purpose: registering a task must not change the
+    input size of models trained on other tasks."""
+    v = np.zeros(INSTRUCTION_DIM)
+    for word in TASKS.get(task).instruction.lower().split():
+        v[zlib.crc32(word.encode()) % INSTRUCTION_DIM] += 1.0
+    return v / max(1.0, float(np.linalg.norm(v)))
 
 
 def base_action_encoding(chunk: np.ndarray, gripper_now: float, bounds: np.ndarray
