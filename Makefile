@@ -9,8 +9,8 @@ install:
 	bash scripts/install-vulkan.sh
 	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test]'
 
-run: install            ## the main job: the univtac suite, frozen reference, PyBullet
-	harness run suite=univtac method=reference
+run: install            ## the main job: ViTaR on the univtac suite, PyBullet
+	harness run suite=univtac method=vitar
 
 smoke: install          ## a few episodes per task, end to end
 	harness run suite=univtac method=reference protocol=smoke
