@@ -42,9 +42,14 @@ GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's 
 
 def save_mlflow_model(module, path: Path) -> Path:
     """A frozen network as an MLflow model directory (loadable with mlflow.pytorch)."""
+    import logging
     import shutil
 
     import mlflow.pytorch
+
+    # its pickle-format warning, six times a run, is about loading untrusted files: these
+    # are the run's own
+    logging.getLogger("mlflow.pytorch").setLevel(logging.ERROR)
 
     if path.exists():
         shutil.rmtree(path)
