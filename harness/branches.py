@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,7 +47,6 @@ class BranchGroupSpec:
     intervention_chunks: int = 1
     continuation_chunks: int = 30
     max_chunks: int = 70
-    restore_tolerance: float = 1e-4
 
 
 @dataclass
@@ -92,21 +92,6 @@ class BranchGroup:
                            [Branch(**b) for b in d["branches"]])
 
 
-def reference_chunks(sim: SimAdapter, task: Task, spec: ReferenceChunksSpec,
-                     cfg: RolloutConfig) -> dict[str, Any]:
-    """{"seed", "chunks": [(chunk, gripper command when it was made)]} for every decision
-    of a reference run."""
-    ep = task.reset(sim, spec.seed)
-    ref = task.reference(sim, ep, task_rng(task.name, spec.seed, "reference"))
-    ref.chunk_size = cfg.chunk_size
-    out, progress, stop = [], Progress(), None
-    while progress.steps < task.horizon and stop is None:
-        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
-        out.append((chunk.tolist(), float(sim.gripper_command)))
-        stop = execute(sim, task, ep, chunk[0], cfg, progress)
-    return {"seed": spec.seed, "chunks": out}
-
-
 def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
     return tuple(tuple(sorted({c.body for c in sim.contacts(pad)})) for pad in PADS)
 
@@ -118,17 +103,43 @@ def _start(sim: SimAdapter, task: Task, seed: int, cfg: RolloutConfig):
     return ep, ref
 
 
+def _follow_reference(sim: SimAdapter, task: Task, ep, ref, cfg: RolloutConfig, limit: int,
+                      before_step: Callable[[int, np.ndarray], None] | None = None
+                      ) -> Progress:
+    """Execute the reference's first action per decision until `limit` steps or a stop;
+    before_step(step, chunk) sees each decision before its action runs."""
+    progress, stop = Progress(), None
+    while progress.steps < limit and stop is None:
+        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
+        if before_step is not None:
+            before_step(progress.steps, chunk)
+        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+    return progress
+
+
+def reference_chunks(sim: SimAdapter, task: Task, spec: ReferenceChunksSpec,
+                     cfg: RolloutConfig) -> dict[str, Any]:
+    """{"seed", "chunks": [(chunk, gripper command when it was made)]} for every decision
+    of a reference run."""
+    ep, ref = _start(sim, task, spec.seed, cfg)
+    out: list[tuple[list[list[float]], float]] = []
+    _follow_reference(sim, task, ep, ref, cfg, task.horizon,
+                      lambda _, chunk: out.append((chunk.tolist(), float(sim.gripper_command))))
+    return {"seed": spec.seed, "chunks": out}
+
+
 def _decision_step(sim: SimAdapter, task: Task, seed: int, cfg: RolloutConfig) -> int:
     """A step of the reference run at which both pads touch the same body (the contact-rich
     moments where a correction may matter), drawn from the seed's own stream."""
     ep, ref = _start(sim, task, seed, cfg)
-    eligible, progress, stop = [], Progress(), None
-    while progress.steps < task.horizon - 1 and stop is None:
+    eligible: list[int] = []
+
+    def note(step: int, _chunk: np.ndarray) -> None:
         touch = _touching(sim)
         if set(touch[0]) & set(touch[1]):
-            eligible.append(progress.steps)
-        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
-        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+            eligible.append(step)
+
+    progress = _follow_reference(sim, task, ep, ref, cfg, task.horizon - 1, note)
     candidates = eligible or list(range(max(1, progress.steps)))
     return int(task_rng(task.name, seed, "decision").choice(candidates))
 
@@ -137,11 +148,7 @@ def collect_group(sim: SimAdapter, task: Task, spec: BranchGroupSpec,
                   cfg: RolloutConfig) -> BranchGroup:
     step = _decision_step(sim, task, spec.seed, cfg)
     ep, ref = _start(sim, task, spec.seed, cfg)
-    progress = Progress()
-    for _ in range(step):
-        chunk = np.asarray(ref.act(observe(sim, task, ep)), dtype=float)
-        if execute(sim, task, ep, chunk[0], cfg, progress) is not None:
-            break
+    progress = _follow_reference(sim, task, ep, ref, cfg, step)
     obs = observe(sim, task, ep)
     saved = copy.deepcopy((ep, ref))  # task and policy state, restored with the engine
     decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),

@@ -176,9 +176,7 @@ class Tracker:
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        batch = [Metric(name, float(v), now, k) for k, v in enumerate(values)]
-        for i in range(0, len(batch), 500):
-            self.client.log_batch(run_id, metrics=batch[i:i + 500])
+        self._send(run_id, [Metric(name, float(v), now, k) for k, v in enumerate(values)])
 
     def _log_metrics(self, run_id: str, metrics: dict[str, float], step: int = 0) -> None:
         import time
@@ -186,6 +184,8 @@ class Tracker:
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        batch = [Metric(k, float(v), now, step) for k, v in sorted(metrics.items())]
-        for i in range(0, len(batch), 500):
-            self.client.log_batch(run_id, metrics=batch[i:i + 500])
+        self._send(run_id, [Metric(k, float(v), now, step) for k, v in sorted(metrics.items())])
+
+    def _send(self, run_id: str, metrics: list) -> None:
+        for i in range(0, len(metrics), 500):  # MLflow takes at most 1000 per batch
+            self.client.log_batch(run_id, metrics=metrics[i:i + 500])

@@ -63,7 +63,7 @@ class EpisodeWorker:
 
     def __call__(self, job: Job) -> Any:
         """An episode (-> EpisodeRecord), a branch group (-> BranchGroup) or a reference
-        run's chunks (-> list of (chunk, gripper command))."""
+        run's chunks (-> {"seed", "chunks"})."""
         task = self._task(job.task)
         if isinstance(job, BranchGroupSpec):
             return collect_group(self.sim, task, job, self.rollout)

@@ -54,13 +54,13 @@ DEFAULT_ENGINE = {
     # in the hand rolled and slid out of the pads (expert 66/100 on lift_can). 4 ms, two
     # time steps, is the stiffest stable value (expert ~81% on 16 seeds).
     "pad_contact_timeconst": 0.004,
-    "setpoint_ramp": 0.5,
+    "setpoint_ramp": 0.5,  # fraction of the control period over which the arm set-point ramps
     "impratio": 1.0,  # MuJoCo's default; 10 recovered only 2 of 14 failed lift_can seeds
     # MuJoCo's torsional friction is a soft constraint that creeps under a steady torque: a
     # can turned upright in the hand kept pivoting about the pad normal (lift_can expert
     # 86/100, 11 of its 14 failures at the horizon, nearly upright). Twice the common
     # torsion length gives 96/100 (three times: 100/100 but the reference falls to 11/100).
-    "torsion_scale": 2.0,  # fraction of the control period over which the arm set-point ramps
+    "torsion_scale": 2.0,
 }
 ARM_EFFORT = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 FINGER_BASE_Z = 0.0524  # robosuite's finger bodies sit this far down its gripper body

@@ -14,7 +14,7 @@ from adapters.checks import BLOCK_HALF, GRASP_DOWN
 from harness.geometry import Pose
 from harness.scene import TactileTexture
 from harness.tactile.descriptors import M_NAMES
-from harness.tactile.probe import ProbeFrames, probe_scene
+from harness.tactile.probe import ProbeFrames, press_and_drag, probe_scene
 from harness.tactile.sensor import TactileSensor
 from harness.tasks import TASKS
 from harness.types import GRIPPER_MAX, PADS
@@ -118,8 +118,6 @@ def tactile_cost_ms(sim: SimAdapter, steps: int = 40) -> dict[str, float]:
     """ms per control step for both pads, at the default resolution, of: the stick-slip
     update alone, markers + m, and markers + images + m + z. The contact patches come from
     a real press-and-drag in `sim`; only the tactile work is timed."""
-    from harness.tactile.probe import press_and_drag
-
     frames = press_and_drag(sim, slip_steps=steps)
     inputs = [{pad: r[pad].patches for pad in PADS} for _, r in frames.sequence]
     scene = probe_scene()

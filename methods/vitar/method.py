@@ -138,7 +138,7 @@ class ViTaR(Method):
             return groups
         jobs = [BranchGroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
                                 tuple(map(tuple, residuals)), b.intervention_chunks,
-                                b.continuation_chunks, b.max_chunks, b.restore_tolerance)
+                                b.continuation_chunks, b.max_chunks)
                 for g in range(n)]
         groups = sorted(executors.run(ctx.executor, spec, jobs, ctx.workers),
                         key=lambda g: g.index)
@@ -153,8 +153,8 @@ class ViTaR(Method):
         data = task_data(train, residuals, bounds, self.cfg)
         egm, egm_curve = train_egm(data, self.cfg)
         ram = train_ram(data, evidence(egm, data.x, data.candidates), self.cfg)
-        policy = TaskPolicy(self.cfg, residuals, names, data.candidates, egm, ram.selector,
-                            ram.scale)
+        policy = TaskPolicy(self.cfg, residuals, names, bounds, data.candidates, egm,
+                            ram.selector, ram.scale)
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
         for label, module in (("egm", egm), ("selector", ram.selector), ("scale", ram.scale)):
@@ -190,23 +190,19 @@ class ViTaR(Method):
     def begin_episode(self, task, ep, sim) -> None:
         self._task, self._horizon = task.name, task.horizon
         self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
-        self.decisions = {"residual": 0, "base": 0}
 
     def act(self, obs: Observation, reference_chunk: np.ndarray) -> np.ndarray:
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
             return reference_chunk + self._delta
         policy = self._policy(self._task)
-        bounds = safety_bounds()
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
                          self._last_residual, reference_chunk, obs.robot.gripper_command,
-                         bounds, self.cfg.use_m)
+                         policy.bounds, self.cfg.use_m)
         choice, _ = policy.choose(x)
         self._last_residual = choice != BASE
         if choice == BASE:
-            self.decisions["base"] += 1
             return reference_chunk
-        self.decisions["residual"] += 1
         alpha = policy.gain(x, choice, lambda: obs.tactile.z)
         self._delta = alpha * policy.residuals[choice - 1]
         self._pending = self.cfg.branches.intervention_chunks * len(reference_chunk) - 1

@@ -26,6 +26,7 @@ class TaskPolicy:
     cfg: ViTaRConfig
     residuals: np.ndarray  # (K, 7)
     names: list[str]
+    bounds: np.ndarray  # (7,) the safety bounds the features were normalised by in training
     candidates: torch.Tensor  # (1 + K, 8)
     egm: EGM
     selector: Selector | None
@@ -59,7 +60,8 @@ class TaskPolicy:
     def save(self, path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save({"config": self.cfg.to_dict(), "residuals": self.residuals.tolist(),
-                    "names": self.names, "candidates": self.candidates,
+                    "names": self.names, "bounds": self.bounds.tolist(),
+                    "candidates": self.candidates,
                     "dims": {"state": self.egm.norm.mean.shape[0],
                              "selector": None if self.selector is None
                              else self.selector.norm.mean.shape[0],
@@ -85,5 +87,5 @@ class TaskPolicy:
         for m in (egm, selector, scale):
             if m is not None:
                 m.eval()
-        return TaskPolicy(cfg, np.array(raw["residuals"]), raw["names"], cands, egm,
-                          selector, scale)
+        return TaskPolicy(cfg, np.array(raw["residuals"]), raw["names"],
+                          np.array(raw["bounds"]), cands, egm, selector, scale)

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-from torch import nn
 from torch.nn import functional as F
 
 from harness.branches import BranchGroup
@@ -216,10 +215,3 @@ def train_ram(data: TaskData, ev: Evidence, cfg: ViTaRConfig) -> RAM:
     scale.eval()
     return RAM(selector, scale, curves)
 
-
-def freeze(*modules: nn.Module | None) -> None:
-    for m in modules:
-        if m is not None:
-            m.eval()
-            for p in m.parameters():
-                p.requires_grad_(False)
