@@ -5,4 +5,8 @@ from harness.registry import Registry
 TASKS = Registry("task", {
     "lift_can": "harness.tasks.lift_can:LiftCan",
     "insert_tube": "harness.tasks.insert_tube:InsertTube",
+    "insert_HDMI": "harness.tasks.insert_hdmi:InsertHDMI",
+    "insert_hole": "harness.tasks.insert_hole:InsertHole",
+    "grasp_classify": "harness.tasks.grasp_classify:GraspClassify",
+    "put_bottle": "harness.tasks.put_bottle:PutBottle",
 })

@@ -1,0 +1,203 @@
+"""Carry a held object to a spot and set it down, written once for grasp_classify and
+put_bottle: the object is grasped in the pre-phase (the gripper closes on it where it
+stands), and one script lifts it, carries it over the (believed) spot, lowers it until its
+base is at the (believed) landing height, opens and backs away.
+
+The tasks differ in their scene, in where the spot is (a goal pad chosen by the object's
+texture; a cavity in a shelf) and in what the reference believes about it.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from adapters.base import SimAdapter
+from harness.geometry import Pose
+from harness.policies import ScriptedPolicy, approach_gripper
+from harness.tasks.base import Episode, Task, move_towards
+from harness.types import GRIPPER_MAX, Observation
+
+GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
+
+
+@dataclass(frozen=True)
+class Spot:
+    """Where the object's base centre should come to rest, and how high the object must be
+    carried to get there (its base clears everything in between)."""
+
+    base: np.ndarray  # (3,) world
+    carry_height: float  # z of the object's base while carrying
+
+
+class PlaceScript(ScriptedPolicy):
+    """Lift, carry, lower, release, retreat.
+
+    privileged (expert): the true spot and the object's true pose in the hand, every step.
+    reference: the spot from its own estimate and the object assumed where it was grasped;
+    it lowers to the believed height whatever it touches (contact-blind).
+    """
+
+    def __init__(self, task: "Placing", ep: Episode, sim: SimAdapter | None, spot: Spot,
+                 base_in_ee: np.ndarray, speed: float, grip: float,
+                 chunk_size: int = 8) -> None:
+        super().__init__(chunk_size)
+        self.task, self.ep, self.sim, self.spot, self.speed = task, ep, sim, spot, speed
+        self.grip = grip
+        self.base_in_ee = base_in_ee  # the object's base centre in the grasp frame
+
+    def _releasing(self, gripper_command: float) -> bool:
+        # The script only ever tightens from the pre-phase's grip and then holds its own:
+        # a command wider than both means the release began.
+        return gripper_command > max(self.grip, self.ep.data["grip"]) + 0.002
+
+    def update(self, obs: Observation) -> None:
+        if self.sim is not None and not self._releasing(obs.robot.gripper_command):
+            self.base_in_ee = obs.robot.ee_pose.inv().apply(
+                self.task.object_base(self.sim, self.ep))
+
+    def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
+        if self._releasing(gripper_command):  # open fully, then back straight up
+            if gripper_command < GRIPPER_MAX - 1e-4:
+                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+            d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), self.speed, 0.1)
+            return np.concatenate([d, [GRIPPER_MAX]])
+        if gripper_command > self.grip + 1e-4:  # tighten to the script's grip first
+            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        base = ee.apply(self.base_in_ee)
+        off = np.linalg.norm(base[:2] - self.spot.base[:2])
+        if off > 0.01:
+            # straight up to the carry height first, then across at it
+            if self.spot.carry_height - base[2] > 0.005:
+                goal = np.array([base[0], base[1], self.spot.carry_height])
+            else:
+                goal = np.array([*self.spot.base[:2], self.spot.carry_height])
+        elif off > 0.0025:
+            goal = self.spot.base + [0, 0, 0.01]  # down to just above the spot, centring
+        else:
+            goal = self.spot.base  # centred: set it down and let go
+            if base[2] - goal[2] < 0.0015:
+                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+        target = Pose(ee.p + (goal - base), ee.q)
+        d = move_towards(ee, target, self.speed, 0.1)
+        return np.concatenate([d, [self.grip]])
+
+
+class Placing(Task):
+    """Base of the placing tasks: subclasses give the scene, the spot, the grasp and the
+    object's base; success is the object resting at the spot, upright, released."""
+
+    held_object = "object"
+    slip_limit = 0.04
+    place_tolerance = (0.02, 0.02)  # |x|, |y| of the base from the spot's centre
+    height_tolerance = 0.01
+    tilt_tolerance = np.deg2rad(15.0)
+    grip_force = 15.0  # N per pad, the pre-phase's grasp
+    expert_grip_force = 15.0  # N per pad the expert closes to (it knows the object's weight)
+    reference_grip_force = 15.0
+    expert_speed = 0.01
+    reference_speed = 0.015
+
+    @abstractmethod
+    def object_half_width(self, params: dict) -> float:
+        """Half the object's width across the pads at the grasp."""
+
+    @abstractmethod
+    def base_offset(self, params: dict) -> float:
+        """Distance from the object's body origin down its axis to its base."""
+
+    @abstractmethod
+    def grasp_pose(self, params: dict) -> Pose: ...
+
+    @abstractmethod
+    def spot(self, params: dict) -> Spot:
+        """The true spot."""
+
+    @abstractmethod
+    def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
+        """Where the contact-blind reference thinks the spot is."""
+
+    def grip_for(self, params: dict, force: float) -> float:
+        """The finger command that squeezes the object with force (N per pad)."""
+        return max(0.0, self.object_half_width(params) - force / GRIP_STIFFNESS)
+
+    def pre_phase(self, sim: SimAdapter, ep: Episode) -> None:
+        half = self.object_half_width(ep.params)
+        grip = self.grip_for(ep.params, self.grip_force)
+        ep.data["grip"] = grip
+        sim.hold(5)  # let the object settle where it stands
+        sim.reset_robot(self.grasp_pose(ep.params), min(GRIPPER_MAX, half + 0.008))
+        for _ in range(4):
+            sim.step([0, 0, 0, 0, 0, 0, grip])
+        sim.hold(2)
+        ep.data["start_offset"] = (self.object_base(sim, ep) - self.spot(ep.params).base).tolist()
+
+    # -------------------------------------------------------------- judging
+    def object_pose(self, sim: SimAdapter) -> Pose:
+        return sim.state().bodies["object"].pose
+
+    def object_base(self, sim: SimAdapter, ep: Episode) -> np.ndarray:
+        """The object's base centre in the world."""
+        return self.object_pose(sim).apply([0.0, 0.0, -self.base_offset(ep.params)])
+
+    def placed(self, sim: SimAdapter, ep: Episode) -> tuple[np.ndarray, float]:
+        """(base offset from the spot, tilt from upright)."""
+        spot = self.spot(ep.params)
+        pose = self.object_pose(sim)
+        base = self.object_base(sim, ep)
+        tilt = float(np.arccos(np.clip(pose.axis(2)[2], -1.0, 1.0)))
+        return base - spot.base, tilt
+
+    def debug(self, sim: SimAdapter, ep: Episode) -> str:
+        off, tilt = self.placed(sim, ep)
+        return f"off {np.round(off, 4)} tilt {np.rad2deg(tilt):.1f} held {self.touching_pads(sim)}"
+
+    def touching_pads(self, sim: SimAdapter) -> bool:
+        return any(c.body == "object" for pad in ("left", "right") for c in sim.contacts(pad))
+
+    def success(self, sim: SimAdapter, ep: Episode) -> bool:
+        off, tilt = self.placed(sim, ep)
+        speed = np.linalg.norm(sim.state().bodies["object"].linear_velocity)
+        return bool(abs(off[0]) < self.place_tolerance[0] and abs(off[1]) < self.place_tolerance[1]
+                    and abs(off[2]) < self.height_tolerance and tilt < self.tilt_tolerance
+                    and speed < 0.02 and not self.touching_pads(sim))
+
+    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        if ep.data.get("released"):
+            return None
+        if self.touching_pads(sim):
+            return super().early_stop(sim, ep)
+        # Not held any more: fine if it was let go near the spot; set down somewhere else
+        # if the policy opened the gripper; a drop if it fell out of a closed grip.
+        off, _ = self.placed(sim, ep)
+        if np.linalg.norm(off[:2]) < 0.05 and abs(off[2]) < 0.03:
+            ep.data["released"] = True
+            return None
+        return "misplaced" if sim.gripper_command > ep.data["grip"] + 0.002 else "dropped"
+
+    def progress(self, sim: SimAdapter, ep: Episode) -> float:
+        off, tilt = self.placed(sim, ep)
+        start = np.asarray(ep.data["start_offset"])
+        closer = 1.0 - np.clip(np.linalg.norm(off) / max(np.linalg.norm(start), 1e-6), 0.0, 1.0)
+        upright = 1.0 - np.clip(tilt / self.tilt_tolerance, 0.0, 1.0)
+        done = 0.1 if self.success(sim, ep) else 0.0
+        return float(0.9 * closer * upright + done)
+
+    # -------------------------------------------------------------- policies
+    def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
+        base_in_ee = sim.state().robot.ee_pose.inv().apply(self.object_base(sim, ep))
+        return PlaceScript(self, ep, sim, self.spot(ep.params), base_in_ee, self.expert_speed,
+                           self.grip_for(ep.params, self.expert_grip_force))
+
+    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
+        # believed: the object hangs straight below the grasp, where the grasp was aimed
+        base_in_ee = self.grasp_pose(ep.params).inv().apply(self.nominal_base(ep.params))
+        return PlaceScript(self, ep, None, self.believed_spot(ep, rng), base_in_ee,
+                           self.reference_speed,
+                           self.grip_for(ep.params, self.reference_grip_force))
+
+    @abstractmethod
+    def nominal_base(self, params: dict) -> np.ndarray:
+        """The object's base centre where the scene put it (what a camera sees)."""
