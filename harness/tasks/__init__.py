@@ -9,4 +9,6 @@ TASKS = Registry("task", {
     "insert_hole": "harness.tasks.insert_hole:InsertHole",
     "grasp_classify": "harness.tasks.grasp_classify:GraspClassify",
     "put_bottle": "harness.tasks.put_bottle:PutBottle",
+    "lift_bottle_physical": "harness.tasks.lift_bottle_physical:LiftBottlePhysical",
+    "wipe_board": "harness.tasks.wipe_board:WipeBoard",
 })
