@@ -41,8 +41,8 @@ LIFT_HEIGHT = 0.12  # m of lift for the grasp point
 GRIP_STIFFNESS = 2000.0  # must match adapters.base.GripperModel: scripts plan forces with it
 
 
-def can_axis(sim: SimAdapter) -> np.ndarray:
-    return sim.state().bodies["can"].pose.axis(2)
+def can_axis(sim: SimAdapter, body: str = "can") -> np.ndarray:
+    return sim.state().bodies[body].pose.axis(2)
 
 
 def upright_target(ee: Pose, axis_world: np.ndarray) -> Pose:
@@ -67,6 +67,8 @@ class LiftCanScript(ScriptedPolicy):
     rigidly with the hand (contact-blind).
     """
 
+    slip_tolerance = 0.002  # m of slip beyond which the expert squeezes harder
+
     def __init__(self, task: "LiftCan", ep: Episode, sim: SimAdapter | None,
                  diameter: float, squeeze: float, lift_speed: float, turn_speed: float,
                  axis_in_ee: np.ndarray, chunk_size: int = 8) -> None:
@@ -83,11 +85,11 @@ class LiftCanScript(ScriptedPolicy):
         if self.sim is None:
             return
         # privileged: where the can's axis really is in the hand; tighten on slip
-        axis = can_axis(self.sim)
+        axis = can_axis(self.sim, self.task.held_object)
         ee = obs.robot.ee_pose
         axis = axis if axis @ ee.rotate(self.axis_in_ee) >= 0 else -axis
         self.axis_in_ee = ee.inv().rotate(axis)
-        if self.task.slip(self.sim, self.ep) > 0.002:
+        if self.task.slip(self.sim, self.ep) > self.slip_tolerance:
             self.grip = max(0.0, self.grip - 0.0005)
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:

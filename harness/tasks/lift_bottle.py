@@ -1,0 +1,229 @@
+"""lift_bottle: pick up a bottle lying on the table, turn it upright in the hand and stand it
+on the spot beside the wall.
+
+Description:
+    A bottle (6 cm body, 2.4 cm neck, 17 cm long) lies on its side, neck towards a wall with
+    a 6 cm ledge at its foot. The
+    pre-phase places the open gripper around the body (pitched about the grasp axis) and
+    closes to light contact. The policy must choose the grip, lift the bottle, turn it
+    neck-up by rotating about the grasp axis without letting it pivot in the pads, carry it
+    to the spot on the ledge against the wall, set it down and let go.
+Randomisations:
+    bottle x +-1 cm, y +-5 cm, yaw +-10 deg; grasp pitch -15..0 deg; grasp point +-1 cm
+    along the body (the pre-phase's aim error); mass 0.15-0.45 kg (its fill, which the
+    image does not show).
+Success conditions:
+    the bottle standing on its base (axis . z > 0.99), base within 2 cm of the wall spot,
+    released and still. Unsafe: slip > 5 cm (while held), dropped away from the spot,
+    press > 8 mm.
+
+Deviations from UniVTAC, for a rigid-body port: the bottle is turned upright in the hand and
+set down on a 6 cm ledge against the wall (the spot is 3 mm from it) rather than pivoted up
+against the wall, which rigid contacts do not reproduce alike in three engines; the ledge
+keeps the hand, horizontal after the turn, off the table (the Panda's forearm meets the
+table with the hand 6 cm up); the bottle is two cylinders.
+What touch reveals here: a grip too loose for the turn - the bottle pivots about the pads'
+normal (twist on both gels) and is set down tilted - the reference's failure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from adapters.base import SimAdapter
+from harness.geometry import Pose
+from harness.policies import ScriptedPolicy, approach_gripper
+from harness.scene import Body, Box, Cylinder, Scene, Shape
+from harness.tasks.base import TABLE, Episode, Task, move_towards, scripted_servo
+from harness.tasks.lift_can import LiftCanScript, upright_target
+from harness.types import GRIPPER_MAX, Observation
+
+RADIUS, BODY_LEN, NECK_R, NECK_LEN = 0.03, 0.12, 0.012, 0.05
+LENGTH = BODY_LEN + NECK_LEN
+FRICTION = 0.5
+GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
+LEDGE = 0.14  # height of the ledge at the wall's foot the bottle stands on
+SPOT = np.array([0.5, -0.12, LEDGE])  # where the base should stand
+WALL_Y = SPOT[1] - RADIUS - 0.003  # the wall's face, beyond the spot
+START = (0.5, 0.07)  # where the bottle lies, neck pointing at the wall (-y)
+
+
+def bottle_shapes() -> tuple[Shape, ...]:
+    """Body and neck along the body frame's z (base at -LENGTH/2, neck end at +LENGTH/2)."""
+    glass = (0.3, 0.6, 0.35, 1.0)
+    return (Shape(Cylinder(RADIUS, BODY_LEN), Pose([0, 0, -LENGTH / 2 + BODY_LEN / 2]), glass),
+            Shape(Cylinder(NECK_R, NECK_LEN), Pose([0, 0, LENGTH / 2 - NECK_LEN / 2]), glass))
+
+
+class LiftBottleScript(LiftCanScript):
+    """The lift-and-turn of lift_can, then carry the base over the spot, set it down, let
+    go and back off. The belief about where the base is in the hand is privileged for the
+    expert; the reference believes the bottle turned rigidly with the hand."""
+
+    slip_tolerance = 0.006  # the turn itself shifts a long bottle a few mm in the pads
+
+    def __init__(self, task: "LiftBottle", ep: Episode, sim: SimAdapter | None,
+                 base_in_ee: np.ndarray, **kw) -> None:
+        super().__init__(task, ep, sim, **kw)
+        self.base_in_ee = base_in_ee
+        self.released = False
+
+    def _at_spot(self, ee: Pose) -> bool:
+        base = ee.apply(self.base_in_ee)
+        return bool(np.linalg.norm(base[:2] - SPOT[:2]) < 0.005 and base[2] - SPOT[2] < 0.005)
+
+    def _releasing(self, ee: Pose, gripper_command: float) -> bool:
+        # Opening wider than the grip with the base on the spot is the release; once the
+        # real gripper has started it (seen in update), it stays released.
+        return self.released or (gripper_command > self.grip + 0.002 and self._at_spot(ee))
+
+    def update(self, obs: Observation) -> None:
+        if self._releasing(obs.robot.ee_pose, obs.robot.gripper_command):
+            self.released = True
+            return
+        super().update(obs)
+        if self.sim is not None:
+            self.base_in_ee = obs.robot.ee_pose.inv().apply(self.task.base_point(self.sim))
+
+    def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
+        if self._releasing(ee, gripper_command):
+            if gripper_command < GRIPPER_MAX - 1e-4:
+                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+            d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), 0.01, 0.1)
+            return np.concatenate([d, [GRIPPER_MAX]])
+        axis = ee.rotate(self.axis_in_ee)
+        if gripper_command > self.grip + 1e-4 or axis[2] < 0.999:
+            return super().rule(ee, gripper_command)  # grip, lift, turn upright
+        base = ee.apply(self.base_in_ee)
+        off = np.linalg.norm(base[:2] - SPOT[:2])
+        if off > 0.01:
+            goal = np.array([SPOT[0], SPOT[1], max(base[2], SPOT[2] + 0.03)])
+        elif off > 0.003:
+            goal = SPOT + [0, 0, 0.01]
+        else:
+            goal = SPOT + [0, 0, 0.0015]
+            if base[2] - SPOT[2] < 0.003:  # standing: let go
+                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+        upright = upright_target(ee, axis)
+        target = Pose(ee.p + (goal - base), upright.q)
+        d = move_towards(ee, target, self.lift_speed, self.turn_speed)
+        return np.concatenate([d, [self.grip]])
+
+
+class LiftBottle(Task):
+    name = "lift_bottle"
+    instruction = "stand the bottle up next to the wall"
+    horizon = 140
+    held_object = "bottle"
+    slip_limit = 0.05
+
+    def sample(self, rng: np.random.Generator) -> dict:
+        return {"x": float(START[0] + rng.uniform(-0.01, 0.01)),
+                "y": float(START[1] + rng.uniform(-0.05, 0.05)),
+                "yaw": float(np.deg2rad(rng.uniform(-10.0, 10.0))),
+                "pitch": float(np.deg2rad(rng.uniform(-15.0, 0.0))),
+                "grasp_offset": float(rng.uniform(-0.01, 0.01)),
+                "mass": float(rng.uniform(0.15, 0.45))}
+
+    def _lying(self, params: dict) -> Pose:
+        # axis (base -> neck) along -y turned by yaw; turned neck-up about the pads' closing
+        # axis (x) it leaves the fingers pointing at the wall
+        rot = Rotation.from_euler("z", params["yaw"]) * Rotation.from_euler("x", np.pi / 2)
+        return Pose([params["x"], params["y"], RADIUS], rot.as_quat())
+
+    def scene(self, params: dict) -> Scene:
+        bottle = Body("bottle", bottle_shapes(), self._lying(params), mass=params["mass"],
+                      friction=FRICTION)
+        grey = (0.6, 0.6, 0.65, 1.0)
+        # the wall rises 4 cm over the ledge: higher, the fingers (pointing at it after the
+        # turn) would meet it
+        wall = Body("wall", (Shape(Box((0.08, 0.01, 0.07)), Pose([0, -0.01, 0.07]), grey),
+                             Shape(Box((0.08, 0.03, LEDGE / 2)), Pose([0, 0.03, LEDGE / 2]),
+                                   (0.5, 0.5, 0.55, 1.0))),
+                    Pose([SPOT[0], WALL_Y, 0.0]))
+        return Scene(bodies=(TABLE, bottle, wall))
+
+    def grasp_pose(self, params: dict, height: float = 0.0) -> Pose:
+        lying = self._lying(params)
+        z_grasp = -LENGTH / 2 + BODY_LEN / 2 + params["grasp_offset"]
+        p = lying.apply([0.0, 0.0, z_grasp])
+        down = (Rotation.from_euler("z", params["yaw"]) * Rotation.from_euler("z", np.pi / 2)
+                * Rotation.from_euler("x", np.pi))
+        rot = down * Rotation.from_euler("y", params["pitch"])
+        return Pose(p - height * rot.apply([0.0, 0.0, 1.0]), rot.as_quat())
+
+    def pre_phase(self, sim: SimAdapter, ep: Episode) -> None:
+        sim.hold(5)
+        sim.reset_robot(self.grasp_pose(ep.params, height=0.08), GRIPPER_MAX)
+        scripted_servo(sim, self.grasp_pose(ep.params), GRIPPER_MAX, max_step=0.02)
+        sim.hold(2)
+        for _ in range(3):  # close to light contact
+            sim.step([0, 0, 0, 0, 0, 0, RADIUS - 0.001])
+
+    # -------------------------------------------------------------- judging
+    def base_point(self, sim: SimAdapter) -> np.ndarray:
+        return sim.state().bodies["bottle"].pose.apply([0.0, 0.0, -LENGTH / 2])
+
+    def axis(self, sim: SimAdapter) -> np.ndarray:
+        return sim.state().bodies["bottle"].pose.axis(2)
+
+    def held(self, sim: SimAdapter) -> bool:
+        return any(c.body == "bottle" for pad in ("left", "right") for c in sim.contacts(pad))
+
+    def success(self, sim: SimAdapter, ep: Episode) -> bool:
+        base = self.base_point(sim)
+        still = np.linalg.norm(sim.state().bodies["bottle"].linear_velocity) < 0.02
+        return bool(self.axis(sim)[2] > 0.99 and np.linalg.norm(base[:2] - SPOT[:2]) < 0.02
+                    and base[2] - SPOT[2] < 0.01 and still and not self.held(sim))
+
+    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        if ep.data.get("released"):  # set down: it stands, or it has toppled
+            return "toppled" if self.axis(sim)[2] < 0.7 else None
+        if self.held(sim):
+            return super().early_stop(sim, ep)
+        base = self.base_point(sim)
+        if np.linalg.norm(base[:2] - SPOT[:2]) < 0.05 and base[2] - SPOT[2] < 0.03:
+            ep.data["released"] = True  # set down at the spot: judged when it is still
+            return None
+        return "dropped"
+
+    def progress(self, sim: SimAdapter, ep: Episode) -> float:
+        base = self.base_point(sim)
+        start = np.linalg.norm(ep.data.setdefault("start_dist", float(
+            np.linalg.norm(base[:2] - SPOT[:2]))))
+        closer = 1.0 - np.clip(np.linalg.norm(base[:2] - SPOT[:2]) / max(start, 1e-6), 0, 1)
+        upright = np.clip(self.axis(sim)[2], 0.0, 1.0)
+        return float(np.clip(0.5 * upright + 0.5 * closer * upright, 0.0, 0.999))
+
+    def debug(self, sim: SimAdapter, ep: Episode) -> str:
+        base = self.base_point(sim)
+        return (f"axis_z {self.axis(sim)[2]:.3f} base {np.round(base - SPOT, 3)} "
+                f"held {self.held(sim)} slip {self.slip(sim, ep):.3f}")
+
+    # -------------------------------------------------------------- policies
+    def _neck_in_ee(self, ee: Pose, axis_world: np.ndarray) -> np.ndarray:
+        return ee.inv().rotate(axis_world)
+
+    def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
+        ee = sim.state().robot.ee_pose
+        force = 30.0  # N per pad
+        return LiftBottleScript(self, ep, sim, ee.inv().apply(self.base_point(sim)),
+                                diameter=2 * RADIUS, squeeze=force / GRIP_STIFFNESS,
+                                lift_speed=0.015, turn_speed=0.08,
+                                axis_in_ee=self._neck_in_ee(ee, self.axis(sim)))
+
+    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
+        # believed: the bottle lies where the image shows it, grasped where the pre-phase
+        # aimed (its aim error unseen), turning rigidly with the hand; a fixed squeeze
+        # sized for a nominal bottle
+        grasp = self.grasp_pose(dict(ep.params, grasp_offset=0.0))
+        lying = self._lying(ep.params)
+        base_in_ee = grasp.inv().apply(lying.apply([0.0, 0.0, -LENGTH / 2]))
+        axis_in_ee = grasp.inv().rotate(lying.axis(2))
+        return LiftBottleScript(self, ep, None, base_in_ee, diameter=2 * RADIUS,
+                                squeeze=self.reference_squeeze, lift_speed=0.02,
+                                turn_speed=self.reference_turn_speed, axis_in_ee=axis_in_ee)
+
+    reference_squeeze = 0.012  # m of squeeze: 24 N per pad
+    reference_turn_speed = 0.15  # rad per step: it believes the bottle turns rigidly
