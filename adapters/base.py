@@ -15,7 +15,7 @@ decide for itself lives here once, so the three adapters agree by construction:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,15 @@ from harness.geometry import Pose, apply_delta_rotation, quat_conj, quat_mul, qu
 from harness.scene import Scene
 from harness.tactile.config import TactileConfig
 from harness.tactile.sensor import TactileReading, TactileSensor
-from harness.types import ACTION_DIM, GRIPPER_MAX, PADS, Contact, ContactPatch, SimState
+from harness.types import (
+    ACTION_DIM,
+    GRIPPER_MAX,
+    PADS,
+    Contact,
+    ContactPatch,
+    RobotState,
+    SimState,
+)
 
 # Pad frames in the end-effector (grasp point) frame, for a finger opening q: the gel
 # surface centre sits at y = +q (left) / -q (right); columns are the pad's x, y, z axes.
@@ -58,14 +66,30 @@ class GripperModel:
 
 
 @dataclass(frozen=True)
+class Actuation:
+    """How a policy action reaches the engine (harness/realism.py sets it; the default is
+    the ideal robot: one engine control period per action, no delay, no noise)."""
+
+    ticks_per_action: int = 1  # engine control periods each action is spread over
+    latency_ticks: int = 0  # engine periods by which every command is delayed
+    ee_noise_m: float = 0.0  # std of the end-effector position a policy perceives
+
+    def __post_init__(self) -> None:
+        if self.ticks_per_action < 1 or self.latency_ticks < 0 or self.ee_noise_m < 0:
+            raise ValueError(f"invalid actuation {self}: ticks_per_action >= 1, "
+                             f"latency_ticks >= 0, ee_noise_m >= 0")
+
+
+@dataclass(frozen=True)
 class AdapterConfig:
-    control_hz: float = 20.0
+    control_hz: float = 20.0  # engine control periods per second (the sensing rate)
     gripper: GripperModel = field(default_factory=GripperModel)
     # Soft-finger torsional friction: a gel touches over a patch, not a point, so it resists
     # twist with torque mu * F_n * this length (~2/3 of a 6 mm patch radius). Rigid point
     # contacts would otherwise let any grasped object pivot freely about the pad normal.
     pad_torsion_length: float = 0.004  # m
     tactile: TactileConfig = field(default_factory=TactileConfig)
+    actuation: Actuation = field(default_factory=Actuation)
     # Engine-specific settings (solver iterations, contact softness, ...) go here, so
     # tasks never need to know which simulator they are in.
     engine: dict[str, Any] = field(default_factory=dict)
@@ -142,6 +166,8 @@ class SimAdapter(ABC):
         # must call _invalidate().
         self._cache: dict[str, Any] = {}
         self.tactile = TactileSensor(self.config.tactile)
+        self.tick_count = 0  # engine control periods (= step_count on the ideal robot)
+        self._pending: list[tuple[np.ndarray, float | None]] = []  # delayed tick commands
 
     # ----------------------------------------------------------------- engine hooks
     @abstractmethod
@@ -205,8 +231,9 @@ class SimAdapter(ABC):
     def load_scene(self, scene: Scene) -> None:
         """Start from a clean engine (so an episode never depends on the previous one)."""
         self._scene = scene
-        self.step_count = 0
+        self.step_count = self.tick_count = 0
         self.gripper_command = GRIPPER_MAX
+        self._pending = []  # no latency in a scripted reset: see begin_policy
         self._build(scene)
         self._remember_poses()
         self.tactile.reset(scene)
@@ -218,16 +245,47 @@ class SimAdapter(ABC):
         self._remember_poses()
 
     def step(self, action) -> None:
-        """Execute one delta_ee action for one control period."""
+        """Execute one delta_ee action: one control period on the ideal robot; with a
+        realism profile, spread over ticks_per_action engine periods, each command
+        running latency_ticks periods late."""
         a = validate_action(action)
+        act = self.config.actuation
+        piece = a[:6] / act.ticks_per_action
+        self._pending.extend([(piece, float(a[6]))] * act.ticks_per_action)
+        self.step_count += 1
+        for _ in range(act.ticks_per_action):
+            delta, gripper = self._pending.pop(0)
+            self._tick(delta, gripper)
+
+    def _tick(self, delta: np.ndarray, gripper: float | None) -> None:
+        """One engine control period towards the grasp pose moved by delta (None keeps
+        the gripper command)."""
         ee = self.state().robot.ee_pose
-        target = Pose(ee.p + a[:3], apply_delta_rotation(ee.q, a[3:6]))
-        self.gripper_command = float(np.clip(a[6], 0.0, GRIPPER_MAX))
+        target = Pose(ee.p + delta[:3], apply_delta_rotation(ee.q, delta[3:6]))
+        if gripper is not None:
+            self.gripper_command = float(np.clip(gripper, 0.0, GRIPPER_MAX))
         self._remember_poses()
         self._drive(target)
-        self.step_count += 1
-        # The gel's stick-slip state advances every step, whoever reads the sensor.
-        self.tactile.integrate(self.step_count, {pad: self.contact_patches(pad) for pad in PADS})
+        self.tick_count += 1
+        # The gel's stick-slip state advances every period, whoever reads the sensor.
+        self.tactile.integrate(self.tick_count, {pad: self.contact_patches(pad) for pad in PADS})
+
+    def begin_policy(self) -> None:
+        """The hand-over: from here on commands run latency_ticks late (the ticks until the
+        policy's first command arrives hold still). A scripted reset runs without latency,
+        as a real robot's reset is not judged: with it, an object placed between open
+        fingers would drop for a tick before they start to close."""
+        self._pending = [(np.zeros(6), None)] * self.config.actuation.latency_ticks
+
+    def perceived_robot(self) -> RobotState:
+        """The robot state a policy observes: the true one on the ideal robot; with a
+        realism profile, the end-effector position carries seeded noise."""
+        robot = self.state().robot
+        std = self.config.actuation.ee_noise_m
+        if std <= 0:
+            return robot
+        noise = np.random.default_rng([self.step_count, 7]).normal(0.0, std, 3)
+        return replace(robot, ee_pose=Pose(robot.ee_pose.p + noise, robot.ee_pose.q))
 
     def hold(self, steps: int = 1) -> None:
         """Zero motion with the current gripper command (settling, waiting)."""
@@ -303,7 +361,8 @@ class SimAdapter(ABC):
         return self.tactile.reading()
 
     def snapshot(self) -> Snapshot:
-        py = {"step_count": self.step_count, "gripper_command": self.gripper_command,
+        py = {"step_count": self.step_count, "tick_count": self.tick_count,
+              "pending": list(self._pending), "gripper_command": self.gripper_command,
               "prev_poses": dict(self._prev_poses), "tactile": self.tactile.get_state()}
         return Snapshot(self._engine_snapshot(), py)
 
@@ -311,6 +370,8 @@ class SimAdapter(ABC):
         self._engine_restore(snapshot.engine_state)
         self._invalidate()
         self.step_count = snapshot.python_state["step_count"]
+        self.tick_count = snapshot.python_state["tick_count"]
+        self._pending = list(snapshot.python_state["pending"])
         self.gripper_command = snapshot.python_state["gripper_command"]
         self._prev_poses = dict(snapshot.python_state["prev_poses"])
         self.tactile.set_state(snapshot.python_state["tactile"])

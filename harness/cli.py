@@ -11,6 +11,11 @@
                                   (sims=[...] presses=N slip_seeds=N output_dir=...)
     harness ablations [KEY=VALUE] ViTaR's ablations, each a tracked run, and their table
                                   (names=[full,wo_tac,...] plus any `run` override)
+    harness trials [KEY=VALUE]    the physical protocol: methods interleaved trial by trial
+                                  (suite=physical methods=[reference,expert] sim=pybullet
+                                  trials=20 verdict=simulator|operator resume=<session>)
+    harness gallery [KEY=VALUE]   head-camera start and expert success, every task and sim
+                                  (sims=[...] tasks=[...] output=docs/task_gallery.png)
 
 Any bad value exits with status 2 and a message naming it and what is valid, before
 anything is written.
@@ -144,6 +149,14 @@ def cmd_tactile(overrides: list[str]) -> int:
                            overrides)
 
 
+def cmd_trials(overrides: list[str]) -> int:
+    return _report_command("harness.trials", "TrialsConfig", "run_trials", overrides)
+
+
+def cmd_gallery(overrides: list[str]) -> int:
+    return _report_command("harness.gallery", "GalleryConfig", "make_gallery", overrides)
+
+
 def cmd_ablations(overrides: list[str]) -> int:
     from results.ablations import run_ablations
 
@@ -155,7 +168,8 @@ def cmd_ablations(overrides: list[str]) -> int:
 
 
 COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,
-            "parity": cmd_parity, "tactile": cmd_tactile, "ablations": cmd_ablations}
+            "parity": cmd_parity, "tactile": cmd_tactile, "ablations": cmd_ablations,
+            "trials": cmd_trials, "gallery": cmd_gallery}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ prints the table, writes parity.json and logs both to MLflow (experiment `parity
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -20,7 +21,8 @@ from adapters import ADAPTERS
 from adapters.checks import raw_steps_per_second, restore_error
 from harness import executors
 from harness.overrides import apply_overrides
-from harness.protocol import eval_seed
+from harness.protocol import eval_seed, realism_of_task
+from harness.realism import load_realism
 from harness.registry import UnknownName
 from harness.tasks import TASKS
 from harness.tracking import Tracker
@@ -69,24 +71,24 @@ def measure_adapter(sim_name: str) -> dict[str, float]:
 
 
 def run_parity(cfg: ParityConfig, echo=print) -> Path:
-    specs = [EpisodeSpec(t, i, eval_seed(cfg.seed, i)) for t in cfg.tasks
-             for i in range(cfg.episodes)]
+    # Each task runs under its suite's realism profile (the physical suite's under the
+    # physical one), one batch of episodes per profile.
+    profiles: dict[str, list[str]] = {}
+    for t in cfg.tasks:
+        profiles.setdefault(realism_of_task(t), []).append(t)
     cells: list[dict] = []
     adapters: dict[str, dict[str, float]] = {}
     for sim in cfg.sims:
         adapters[sim] = measure_adapter(sim)
-        for method in METHODS:
-            records = list(executors.run("processes", WorkerSpec(sim=sim, method=method), specs,
-                                         cfg.workers))
-            for task in cfg.tasks:
-                recs = [r for r in records if r.task == task]
-                k, n = sum(r.success for r in recs), len(recs)
-                lo, hi = wilson_interval(k, n)
-                cells.append({"sim": sim, "task": task, "method": method, "successes": k,
-                              "episodes": n, "ci_low": lo, "ci_high": hi,
-                              "errors": sum(r.error is not None for r in recs),
-                              "steps_per_s": sum(r.steps for r in recs) /
-                              max(1e-9, sum(r.seconds for r in recs))})
+        for profile, tasks in profiles.items():
+            specs = [EpisodeSpec(t, i, eval_seed(cfg.seed, i)) for t in tasks
+                     for i in range(cfg.episodes)]
+            for method in METHODS:
+                spec = WorkerSpec(sim=sim, method=method, realism=load_realism(profile))
+                records = list(executors.run("processes", spec, specs, cfg.workers))
+                for task in tasks:
+                    cells.append(_cell(sim, task, method, profile,
+                                       [r for r in records if r.task == task]))
     report = {"config": asdict(cfg), "adapters": adapters, "cells": cells}
     out_dir = Path(cfg.output_dir) / f"parity__{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -99,17 +101,32 @@ def run_parity(cfg: ParityConfig, echo=print) -> Path:
     return out_dir / "parity.json"
 
 
+def _cell(sim: str, task: str, method: str, profile: str, recs: list) -> dict:
+    k, n = sum(r.success for r in recs), len(recs)
+    lo, hi = wilson_interval(k, n)
+    stops = Counter(r.stop_reason for r in recs if not r.success)
+    return {"sim": sim, "task": task, "method": method, "realism": profile, "successes": k,
+            "episodes": n, "ci_low": lo, "ci_high": hi,
+            "errors": sum(r.error is not None for r in recs),
+            "failures": dict(stops.most_common()),
+            "steps_per_s": sum(r.steps for r in recs) / max(1e-9, sum(r.seconds for r in recs))}
+
+
 def format_parity(report: dict) -> str:
     cells = {(c["sim"], c["task"], c["method"]): c for c in report["cells"]}
     cfg = report["config"]
-    rows = ["| task | sim | expert | reference | restore error | raw steps/s | harness steps/s |",
-            "|---|---|---|---|---|---|---|"]
+    rows = ["| task | sim | profile | expert | reference | reference failures | restore error "
+            "| raw steps/s | harness steps/s |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for task in cfg["tasks"]:
         for sim in cfg["sims"]:
             e, r = cells[(sim, task, "expert")], cells[(sim, task, "reference")]
             a = report["adapters"][sim]
-            rows.append(f"| {task} | {sim} | {e['successes']}/{e['episodes']} | "
-                        f"{r['successes']}/{r['episodes']} | {a['restore_error']:.1e} | "
+            fails = ", ".join(f"{k} {v}" for k, v in r.get("failures", {}).items()) or "-"
+            rows.append(f"| {task} | {sim} | {r.get('realism', 'nominal')} | "
+                        f"{e['successes']}/{e['episodes']} | "
+                        f"{r['successes']}/{r['episodes']} | {fails} | "
+                        f"{a['restore_error']:.1e} | "
                         f"{a['raw_steps_per_s']:.0f} | {r['steps_per_s']:.0f} |")
     return "\n".join(rows)
 

@@ -48,6 +48,7 @@ class Suite:
     kind: str  # "simulated" | "physical"
     episodes_per_task: int
     tasks: tuple[str, ...]
+    realism: str = "nominal"  # the realism profile its runs use (conf/realism/)
 
 
 def suites_dir() -> Path:
@@ -58,13 +59,24 @@ def suite_names() -> list[str]:
     return sorted(p.stem for p in suites_dir().glob("*.yaml"))
 
 
+def realism_of_task(task: str) -> str:
+    """The realism profile a task runs under: that of the (first) suite listing it, so the
+    physical suite's tasks are checked the way that suite runs them."""
+    for name in suite_names():
+        suite = load_suite(name)
+        if task in suite.tasks:
+            return suite.realism
+    return "nominal"
+
+
 def load_suite(name: str) -> Suite:
     path = suites_dir() / f"{name}.yaml"
     if not path.is_file():
         raise UnknownName("suite", name, suite_names())
     raw = yaml.safe_load(path.read_text())
     suite = Suite(raw["name"], raw.get("description", ""), raw.get("kind", "simulated"),
-                  int(raw["episodes_per_task"]), tuple(raw["tasks"]))
+                  int(raw["episodes_per_task"]), tuple(raw["tasks"]),
+                  raw.get("realism", "nominal"))
     for task in suite.tasks:
         TASKS.check(task)
     return suite

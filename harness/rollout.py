@@ -58,7 +58,7 @@ def observe(sim: SimAdapter, task: Task, ep: Episode) -> Observation:
     s = sim.state()
     contacts = {pad: sim.contacts(pad) for pad in PADS}
     return Observation(step=s.step - ep.handover_step, instruction=task.instruction,
-                       robot=s.robot, contacts=contacts, _render=sim.render,
+                       robot=sim.perceived_robot(), contacts=contacts, _render=sim.render,
                        tactile=sim.tactile_reading())
 
 

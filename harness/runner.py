@@ -26,6 +26,7 @@ from adapters import ADAPTERS
 from harness import executors
 from harness.journal import Journal
 from harness.protocol import Suite, eval_seed, load_suite
+from harness.realism import load_realism
 from harness.registry import UnknownName
 from harness.rollout import RolloutConfig
 from harness.tasks import TASKS
@@ -86,10 +87,15 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
         METHODS.get(cfg["method"]["name"])(**method_cfg)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"method {cfg['method']['name']}: {exc}") from exc
+    realism_name = cfg.get("realism") or suite.realism
+    try:
+        realism = load_realism(realism_name)
+    except (UnknownName, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
     worker = WorkerSpec(sim=cfg["sim"]["name"], control_hz=float(cfg["sim"]["control_hz"]),
                         engine=dict(cfg["sim"].get("engine") or {}),
                         method=cfg["method"]["name"], method_config=method_cfg,
-                        rollout=dict(cfg["rollout"]))
+                        rollout=dict(cfg["rollout"]), realism=realism)
     return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers)
 
 
@@ -177,7 +183,8 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     exp_id = tracker.experiment(plan.suite.name)
     tags = {"suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
             "variant": str(cfg["variant"]), "seed": str(cfg["seed"]),
-            "protocol": cfg["protocol"]["name"]}
+            "protocol": cfg["protocol"]["name"],
+            "realism": plan.worker.realism.get("name", "nominal")}
     if not state.data["parent_run_id"]:
         state.data["parent_run_id"] = tracker.start_parent(exp_id, run_name, cfg, tags)
         state.save()
@@ -264,7 +271,7 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            executor=plan.executor, workers=plan.workers,
+            executor=plan.executor, workers=plan.workers, realism=plan.worker.realism,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
             log_curve=lambda name, values: tracker.log_curve(parent, name, values),
             log_artifact=lambda p, where=None: tracker.log_path(parent, p, where))
@@ -323,10 +330,11 @@ def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri:
 def format_table(summary: dict) -> str:
     head = (f"{summary['suite']} / {summary['method']} ({summary['variant']}) on "
             f"{summary['sim']}, seed {summary['seed']}, {summary['protocol']} protocol")
-    rows = [f"{'task':<16}{'success':>10}{'95% CI':>16}{'unsafe':>8}{'errors':>8}{'s/ep':>8}"]
+    w = max(16, *(len(t) + 2 for t in summary["tasks"]))
+    rows = [f"{'task':<{w}}{'success':>10}{'95% CI':>16}{'unsafe':>8}{'errors':>8}{'s/ep':>8}"]
     for t, s in summary["tasks"].items():
         ci = f"[{s['success_ci_low']:.2f}, {s['success_ci_high']:.2f}]"
-        rows.append(f"{t:<16}{s['successes']:>4}/{s['episodes']:<5}{ci:>16}{s['unsafe']:>8}"
+        rows.append(f"{t:<{w}}{s['successes']:>4}/{s['episodes']:<5}{ci:>16}{s['unsafe']:>8}"
                     f"{s['num_errors']:>8}{s['seconds_per_episode']:>8.2f}")
-    rows.append(f"{'mean':<16}{summary['mean_success_rate']:>10.3f}")
+    rows.append(f"{'mean':<{w}}{summary['mean_success_rate']:>10.3f}")
     return "\n".join([head, *rows])

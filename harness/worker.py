@@ -16,6 +16,7 @@ from harness.branches import (
     collect_group,
     reference_chunks,
 )
+from harness.realism import RealismProfile
 from harness.rollout import RolloutConfig, run_episode
 from harness.tasks import TASKS
 from methods import METHODS
@@ -31,6 +32,11 @@ class WorkerSpec:
     method: str = "reference"
     method_config: dict[str, Any] = field(default_factory=dict)
     rollout: dict[str, Any] = field(default_factory=dict)
+    realism: dict[str, Any] = field(default_factory=dict)  # a RealismProfile; {}: ideal robot
+
+    def adapter_config(self) -> AdapterConfig:
+        return RealismProfile.from_dict(self.realism).adapter_config(self.control_hz,
+                                                                    self.engine)
 
 
 @dataclass(frozen=True)
@@ -51,7 +57,7 @@ class EpisodeWorker:
         threadpool_limits(1)
         self.spec = spec
         adapter_cls = ADAPTERS.get(spec.sim)
-        self.sim = adapter_cls(AdapterConfig(control_hz=spec.control_hz, engine=dict(spec.engine)))
+        self.sim = adapter_cls(spec.adapter_config())
         self.method = METHODS.get(spec.method)(**spec.method_config)
         self.rollout = RolloutConfig(**spec.rollout)
         self._tasks: dict[str, Any] = {}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,6 +39,7 @@ class TrainContext:
     cache_dir: Path  # shared across runs: reusable datasets (branch groups)
     executor: str = "processes"
     workers: int | None = None
+    realism: dict[str, Any] = field(default_factory=dict)  # the run's realism profile
     log_metrics: Callable[[dict[str, float], int | None], None] = lambda m, step=None: None
     log_curve: Callable[[str, list[float]], None] = lambda name, values: None
     log_artifact: Callable[[Path, str | None], None] = lambda p, where=None: None

@@ -1,7 +1,9 @@
 # The UniVTAC suite as ported to this harness (rigid-body CPU simulators; see
-# ../shared/design/TASKS.md). The paper's seven tasks; the ones ported so far are listed.
+# ../shared/design/TASKS.md and each task's docstring for its deviations): the paper's
+# seven tasks, 100-episode protocol, the ideal (nominal) robot.
 name: univtac
 description: Contact-rich visuo-tactile tasks of the UniVTAC benchmark, 100-episode protocol
 kind: simulated
 episodes_per_task: 100
-tasks: [lift_can, insert_tube]
+realism: nominal
+tasks: [lift_bottle, pull_out_key, lift_can, put_bottle, insert_HDMI, insert_tube, grasp_classify]

@@ -46,6 +46,7 @@ class TactileConfig:
     # Coarse grid for markers and descriptors: cheap enough for every decision step.
     coarse_mm_per_px: float = 0.6
     noise_std: float = 0.0  # image noise (0..255 units); off by default and in tests
+    marker_noise_px: float = 0.0  # marker tracking noise (pixels); off by default
 
     def __post_init__(self) -> None:
         for name in ("width", "height", "marker_cols", "marker_rows"):
@@ -56,8 +57,9 @@ class TactileConfig:
                      "coarse_mm_per_px"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"tactile {name} must be > 0, got {getattr(self, name)}")
-        if self.noise_std < 0:
-            raise ValueError(f"tactile noise_std must be >= 0, got {self.noise_std}")
+        for name in ("noise_std", "marker_noise_px"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"tactile {name} must be >= 0, got {getattr(self, name)}")
 
     @property
     def field_mm(self) -> tuple[float, float]:

@@ -73,10 +73,17 @@ class PadReading:
 
     @cached_property
     def marker_motion_mm(self) -> np.ndarray:
-        """(63, 2) marker displacement from rest, mm, in this pad's frame."""
+        """(63, 2) marker displacement from rest, mm, in this pad's frame (with tracking
+        noise when the config asks for it, in contact or not, as a real tracker has)."""
         coarse, _ = _grids(self.cfg)
         depth, per_patch = self._coarse
-        return marker_motion_mm(depth, per_patch, self.patches, self.springs, coarse, self.cfg)
+        motion = marker_motion_mm(depth, per_patch, self.patches, self.springs, coarse,
+                                  self.cfg)
+        if self.cfg.marker_noise_px > 0:  # seeded by step and pad: reproducible
+            rng = np.random.default_rng([self.step, PADS.index(self.pad), 1])
+            motion = motion + rng.normal(0.0, self.cfg.marker_noise_px * self.cfg.mm_per_px,
+                                         motion.shape)
+        return motion
 
     @property
     def markers(self) -> np.ndarray:
@@ -95,8 +102,10 @@ class PadReading:
 
     @cached_property
     def rgb(self) -> np.ndarray:
-        """(height, width, 3) uint8 tactile image; the reference image at no contact."""
-        if not self.patches:
+        """(height, width, 3) uint8 tactile image; the reference image at no contact
+        (plus the image noise, when the config has any: a camera is noisy in contact or
+        not)."""
+        if not self.patches and self.cfg.noise_std <= 0:
             return reference_image(self.cfg)
         markers = marker_reference_mm(self.cfg) + self.marker_motion_mm
         noise = None

@@ -4,6 +4,7 @@ from harness.registry import Registry
 
 TASKS = Registry("task", {
     "lift_bottle": "harness.tasks.lift_bottle:LiftBottle",
+    "pull_out_key": "harness.tasks.pull_out_key:PullOutKey",
     "lift_can": "harness.tasks.lift_can:LiftCan",
     "insert_tube": "harness.tasks.insert_tube:InsertTube",
     "insert_HDMI": "harness.tasks.insert_hdmi:InsertHDMI",

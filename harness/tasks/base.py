@@ -89,6 +89,7 @@ class Task(ABC):
         ep = Episode(self.name, int(seed), params)
         sim.load_scene(self.scene(params))
         self.pre_phase(sim, ep)
+        sim.begin_policy()
         ep.handover_step = sim.step_count
         if self.held_object is not None:
             s = sim.state()

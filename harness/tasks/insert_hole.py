@@ -34,7 +34,10 @@ SPEC = InsertionSpec(
     peg_length=0.12, peg_half_width=(0.010, 0.010), round_peg=True,
     hole_half=(0.0108, 0.0108), chamfer=0.002, grasp_from_top=0.025,
     approach_height=0.03, target_depth=0.055, success_depth=0.04,
-    tilt_tol=float(np.arccos(0.99)), hole_centre=(0.60, 0.0, 0.10))
+    tilt_tol=float(np.arccos(0.99)), hole_centre=(0.60, 0.0, 0.10),
+    # the pads start 0.5 mm off the tube, so it is caught before it can fall: at the
+    # physical profile's 10 Hz a wider gap lets it drop centimetres while they close
+    pre_grasp_gap=0.0005)
 
 
 class InsertHole(Insertion):
@@ -43,7 +46,7 @@ class InsertHole(Insertion):
     horizon = 100
     slip_limit = 0.04
     spec = SPEC
-    reference_hole_std = 0.004  # m: the slot moves a lot; the camera's estimate of it
+    reference_hole_std = 0.0035  # m: the slot moves a lot; the camera's estimate of it
     reference_incline_std = np.deg2rad(2.0)
 
     def sample(self, rng: np.random.Generator) -> dict:

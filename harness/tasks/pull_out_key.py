@@ -1,39 +1,48 @@
 """pull_out_key: turn a key in its lock to the angle at which it comes out, and pull it out.
 
 Description:
-    A key stands in a lock on the table: its round head sticks out above the lock's face
+    A key stands in a lock on the table: its flat bow sticks out above the lock's face
     plate, its shaft goes down through a keyhole, and under the plate a bit sticks out of
     the shaft sideways. The keyhole is a square hole the shaft turns in, with a notch on
     one side that only the bit fits through, so the key comes out only when the bit is
-    turned under the notch (the compatible angle). The pre-phase brings the open gripper
-    down around the key's head and closes to light contact. The policy must choose the
-    grip, turn the key (the lock resists the turn) to the compatible angle and pull it out.
+    turned under the notch (the compatible angle). Turning the key meets resistance: a
+    brake inside the lock rubs on the part that turns with it. The pre-phase puts the open
+    gripper around the bow (pads on its faces) and closes to light contact. The policy must
+    grip, turn the key to the compatible angle (45-90 deg, always the same way round) and
+    pull it straight out.
 Randomisations:
     lock x, y +-5 mm; lock yaw +-45 deg; the key's angle -90..-45 deg off the compatible
-    angle (the turn it needs, always the same way round).
+    angle.
 Success conditions:
     key raised 3.5 cm or more out of the lock (its bit 1.9 cm clear of the face plate),
     held by both pads, key tilt under 15 deg, lock not tipped (tilt under 15 deg), in-hand
     slip under 1.5 cm. Unsafe: slip > 1.5 cm, key dropped (no pad touches it), press > 8 mm.
 
 Deviations from UniVTAC for a rigid-body port: the key is a jointed link of the lock (a
-revolute joint for the turn, then a prismatic joint along the keyhole for the pull) rather
-than a free body, because the adapters cannot start a free body inside a closed keyhole
-without it being squeezed out in one engine or another; the lock is fixed to the table,
-so "not tipped" and the key's tilt hold by construction (they are still checked). Only
-the geometry decides when the key can come out: the bit is a collision box under the face
-plate, which is a separate static body, and it passes the notch only within about +-4.4
-deg of the compatible angle. The turning resistance is viscous joint damping (torque
-proportional to the turn rate), not Coulomb joint friction: ManiSkill3's PhysX joint
-friction is a coefficient on the joint's constraint force, not a torque, so the same
-Link.friction would resist a light key's turn in PyBullet and MuJoCo and hardly at all in
-ManiSkill3; damping means the same in all three adapters. The key's head is round (a
-knob coaxial with the key), so the pads carry the turn by friction alone: rigid pads on a
-flat bow would lock it geometrically, where a real gel lets a lightly held flat key roll.
-What touch reveals here: a key that turns less than the hand (a light grip against the
-lock's resistance shows as opposite shear across the two pads), and a key that does not
-come when pulled (blocked by the plate: shear along the fingers on both pads as they slide
-up the head) - the reference's two failures, neither of which the camera sees.
+revolute joint for the turn, then a prismatic joint along the keyhole for the pull)
+rather than a free body, and the lock is fixed to the table, so the key's tilt and "lock
+not tipped" hold by construction (they are still checked); "pulled out" is a set rise
+along the keyhole (3.5 cm) rather than a height above the table. Only geometry decides
+when the key can come out: the bit is a collision box under the face plate (a separate
+static body) and passes the notch only within about +-3 deg of the compatible angle.
+The turning resistance is Coulomb friction from a weighted brake shoe (a second
+articulation on a horizontal hinge, a stand-in for a lock's spring-loaded detent) leaning
+on a round rim of the plug, ~0.05 N m; both sides have friction 1.0, the one value that
+gives the same pair coefficient in all three engines, and the contact normal is radial,
+so no engine's spinning or torsional friction enters. Joint friction is not used because
+ManiSkill3's PhysX joint friction is a coefficient on the joint's constraint force, not a
+torque (a 0.1 and a 0.4 kg lever moved alike at the same value), and joint damping is not
+used because PyBullet applies it explicitly: unstable on a light key, and the inertia
+that steadies it makes PyBullet's stepwise arm motion twist the key in the pads. The bow
+is flat, so the pads carry the turn by their normal forces (a round head, turned by
+friction alone, crept in the pads under a steady torque in all three engines, at any
+grip in PyBullet); the pads' give still leaves the key 1-4 deg behind the hand in
+PyBullet and MuJoCo (about 0 in ManiSkill3).
+What touch reveals here: whether the key actually comes. A key pulled off its angle is
+blocked by the plate and the pads slide up the bow: shear along the fingers on both pads
+while the key stays (the reference's failure, which the camera cannot see inside the
+lock); and while turning, the torque the lock resists with (pressure moving to opposite
+edges of the two pads) and the key lagging the hand in the pads' give.
 """
 
 from __future__ import annotations
@@ -44,7 +53,7 @@ from scipy.spatial.transform import Rotation
 from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Articulation, Body, Box, Cylinder, Link, Scene, Shape, Sphere
+from harness.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
 from harness.tasks.base import TABLE, Episode, Task, move_towards
 from harness.types import GRIPPER_MAX, Observation
 
@@ -53,34 +62,41 @@ GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel: scripts plan forces with 
 # Lock (slot frame: origin on the keyhole's axis at the top of the face plate, z up, x
 # towards the notch). All in metres.
 LOCK_X = 0.5
-LOCK_HEIGHT = 0.04  # face plate top above the table
-PLATE_HALF = 0.03  # the lock's half width
+LOCK_HEIGHT = 0.06  # face plate top above the table
+PLATE_HALF = 0.05  # the lock's half width
 PLATE_THICK = 0.006
-CAVITY_HALF = 0.021  # the bit and the plug turn in a square cavity under the plate
+CAVITY_HALF = 0.042  # the bit, the plug and the brake sit in a cavity under the plate
 HOLE_HALF = 0.0045  # square hole the shaft turns in
 NOTCH_END = 0.016  # the notch runs along +x from the hole to here
-NOTCH_HALF = 0.0025  # half width of the notch
+NOTCH_HALF = 0.0022  # half width of the notch
 # Key (key frame: on the axis, at the plate top when the key is fully in, x along the bit).
 BIT_LEN = 0.013  # from the axis
 BIT_HALF_THICK = 0.0015
 BIT_TOP, BIT_BOTTOM = -0.008, -0.016  # 2 mm under the plate's underside
 SHAFT_HALF = (0.002, 0.0015)
-HEAD_RADIUS = 0.010
-HEAD_BOTTOM, HEAD_LEN = 0.015, 0.024
-GRASP_Z = HEAD_BOTTOM + HEAD_LEN / 2.0  # grasp centre on the head, in the key frame
+# The bow (the flat head the pads hold): 2.8 cm wide along the bit, 1.2 cm thick (a key's
+# plastic head), 2.4 cm tall. Thick enough for a 12 N pinch at a closed command.
+BOW_HALF = (0.014, 0.006, 0.012)
+BOW_BOTTOM = 0.015  # above the plate, the key fully in
+GRASP_Z = BOW_BOTTOM + BOW_HALF[2]  # grasp centre on the bow, in the key frame
 KEY_MASS = 0.03
 KEY_FRICTION = 0.8
 PULL_DAMPING = 0.2  # N s/m
-# The turning resistance is friction on the table: the plug (the part of the lock that
-# turns with the key) stands on three small feet on the table top inside the lock, loaded
-# by a weight on a vertical slide (the seat) that does not turn. Its torque is
-# mu x load x foot radius, Coulomb, whatever the speed.
-FOOT_RADIUS, FOOT_AT = 0.003, 0.015  # foot spheres, and how far from the axis they stand
-PLUG_FRICTION = 0.5  # feet on the table
+# The turning resistance is a brake: a weighted shoe on a horizontal hinge (a second
+# articulation, a stand-in for a lock's spring-loaded detent) leans on the plug's rim (the
+# plug is the part of the lock that turns with the key; its rim is a sphere, round in
+# every engine: PhysX's cylinders are facetted). Coulomb friction, whatever the speed:
+# mu x load x rim radius. Both sides have friction 1.0, the one value that means
+# the same pair coefficient in all three engines (PyBullet multiplies the two, PhysX
+# averages them, MuJoCo takes the larger), and the contact normal is horizontal (radial),
+# so no engine's torsional or spinning friction enters.
+RIM_RADIUS, RIM_Z = 0.014, -0.038
 PLUG_MASS = 0.02
-SEAT_MASS = 0.75  # the load (a stand-in for a lock's springs): 0.063 N m of resistance
+HINGE = (RIM_RADIUS + 0.006, -0.030)  # the shoe's hinge (x, z), axis along the lock's y
+SHOE_MASS = 0.3  # leans ~3.3 N on the rim: ~0.046 N m of resistance
 PULL_LIMIT = 0.06
 PULL_SUCCESS = 0.035  # the bit is 1.9 cm clear of the plate
+BIT_ENTERS = -PLATE_THICK - BIT_TOP  # the pull at which the bit reaches the plate
 
 # The angular clearance of the bit in the notch (the bit's outer corner meets the notch's
 # side): the geometry's, for the docstring and the scripts' tolerance.
@@ -116,15 +132,25 @@ def lock_shapes() -> tuple[Shape, ...]:
 def key_shapes() -> tuple[Shape, ...]:
     metal = (0.8, 0.8, 0.82, 1.0)
     sx, sy = SHAFT_HALF
+    bx, by, bz = BOW_HALF
     return (
-        _box(-sx, sx, -sy, sy, BIT_BOTTOM, HEAD_BOTTOM, metal),  # shaft
+        _box(-sx, sx, -sy, sy, BIT_BOTTOM, BOW_BOTTOM, metal),  # shaft
         _box(0.0, BIT_LEN, -BIT_HALF_THICK, BIT_HALF_THICK, BIT_BOTTOM, BIT_TOP, metal),
-        Shape(Cylinder(HEAD_RADIUS, HEAD_LEN), Pose([0.0, 0.0, GRASP_Z]),
-              (0.2, 0.45, 0.8, 1.0)),  # the round head the pads hold
-        # a thin flag on top of the head, along the bit: the key's angle, for a camera
-        _box(-0.012, 0.012, -0.001, 0.001, HEAD_BOTTOM + HEAD_LEN, HEAD_BOTTOM + HEAD_LEN
-             + 0.005, (0.9, 0.3, 0.2, 1.0)),
+        _box(-bx, bx, -by, by, BOW_BOTTOM, BOW_BOTTOM + 2 * bz, (0.2, 0.45, 0.8, 1.0)),
     )
+
+
+def shoe_shapes() -> tuple[Shape, ...]:
+    """The brake shoe in its hinge frame: a pad whose face touches the rim, a bar up to the
+    hinge and an arm with the weight out beyond it, so gravity turns the pad into the rim
+    (load = weight x its lever / the pad's lever, ~1.1 x its weight)."""
+    grey = (0.35, 0.35, 0.4, 1.0)
+    face = RIM_RADIUS - HINGE[0]  # the pad's face, in the hinge frame (x)
+    pad_z = RIM_Z - HINGE[1]
+    return (_box(face, face + 0.004, -0.006, 0.006, pad_z - 0.004, pad_z + 0.004, grey),
+            _box(face + 0.004, face + 0.009, -0.006, 0.006, pad_z - 0.004, 0.003, grey),
+            _box(face + 0.009, 0.016, -0.006, 0.006, -0.003, 0.003, grey),
+            _box(0.010, 0.020, -0.008, 0.008, -0.008, 0.004, grey))
 
 
 def hand_yaw(ee: Pose) -> float:
@@ -145,12 +171,13 @@ class KeyScript(ScriptedPolicy):
     """Grip, turn the hand about the key's axis, pull straight up.
 
     privileged (expert): the key's true angle every step, so it turns until the key (not
-    the hand) is at the compatible angle, with a grip sized for the lock's resistance at
-    its turn rate; it pulls only when aligned and, if the key stops coming while the hand
-    rises (blocked, or slipping in the pads), goes back down and re-aligns (contact-aware).
-    reference: the turn the camera sees the key needs (notch against the key's flag, with
-    an estimation error), done by the hand in a fixed time with a fixed grip, in the
-    belief that the key turns with the hand; then a pull at a fixed speed (contact-blind).
+    the hand: the pads give a little) is inside the notch's clearance; it pulls only when
+    aligned and, if the key stops coming while the hand rises (blocked, or slipping in the
+    pads), goes back down and re-aligns (contact-aware).
+    reference: the turn the camera sees the key needs (the notch against the bow, with an
+    estimation error), done by the hand in a fixed time with a fixed grip, in the belief
+    that the key turns with the hand; then a pull at a fixed speed whatever the key does
+    (contact-blind).
     """
 
     def __init__(self, task: "PullOutKey", ep: Episode, sim: SimAdapter | None, grip: float,
@@ -161,7 +188,7 @@ class KeyScript(ScriptedPolicy):
         self.hold_p = start.p.copy()  # the grasp centre on the key's axis
         self.goal_yaw = hand_yaw(start) + turn
         self.max_turn, self.pull_speed = max_turn, pull_speed
-        self.pull_to = self.hold_p[2] + PULL_SUCCESS + 0.01
+        self.pull_to = self.hold_p[2] + PULL_SUCCESS + 0.02  # margin for some slip
         self.aligned = sim is None  # the reference pulls as soon as its turn is done
         self.backing_off = False
 
@@ -171,13 +198,17 @@ class KeyScript(ScriptedPolicy):
         ee = obs.robot.ee_pose
         q_turn, q_pull = self.task.key_joints(self.sim)
         err = self.ep.params["turn"] - q_turn  # how far the key still has to turn
-        self.goal_yaw = hand_yaw(ee) + err
+        # Turn on until the key (not the hand: the pads give a little) is well inside the
+        # notch's clearance, then hold the hand there; chasing the last fraction of a
+        # degree only rocks the key in the pads' give.
+        self.goal_yaw = hand_yaw(ee) + (err if abs(err) > 0.4 * CLEARANCE else 0.0)
         rise = ee.p[2] - self.hold_p[2]
         if rise - q_pull > 0.004:  # the hand rises and the key does not: blocked
             self.backing_off = True
         if self.backing_off and rise - q_pull < 0.001:
             self.backing_off = False
-        self.aligned = abs(err) < 0.3 * CLEARANCE or q_pull > 0.012
+        # Once the bit is in the notch the notch holds the angle: keep pulling.
+        self.aligned = abs(err) < 0.4 * CLEARANCE or q_pull > BIT_ENTERS + 0.0005
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if gripper_command > self.grip + 1e-4:
@@ -200,11 +231,11 @@ class PullOutKey(Task):
     horizon = 80
     held_object = "lock/key"
     slip_limit = 0.015
-    expert_force = 15.0  # N per pad: ~5x the torque the lock needs at the expert's turn rate
+    expert_force = 10.0  # N per pad: the pads' couple on the bow, ~4x the lock's resistance
     expert_turn = 0.06  # rad per step (1.2 rad/s)
-    reference_force = 6.0  # N per pad
+    reference_force = 5.0  # N per pad: ~2x, enough to turn the key
     reference_turn_steps = 12  # the reference turns in a fixed 0.6 s, whatever the angle
-    reference_angle_std = np.deg2rad(4.0)  # the camera's estimate of the turn needed
+    reference_angle_std = np.deg2rad(7.0)  # the camera's estimate of the turn needed
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"x": float(LOCK_X + rng.uniform(-0.005, 0.005)),
@@ -219,34 +250,29 @@ class PullOutKey(Task):
     def scene(self, params: dict) -> Scene:
         slot = self.slot_pose(params)
         lock = Body("slot", lock_shapes(), slot, friction=0.8)
-        # The chain: a static stub (base) -> the seat (slides vertically, carries the load,
-        # never turns) -> the plug (turns; its feet stand on the table) -> the key (slides
-        # out along the axis). Nothing of it touches the lock body but the key's bit (and
-        # the feet the table), so the collision rules of the three engines agree. The plug
-        # is built turned back by the episode's angle: the key starts at joint position 0,
-        # off the notch.
-        floor = -LOCK_HEIGHT
-        seat = Link("seat", (_box(-0.006, 0.006, -0.006, 0.006, floor + 0.011, floor + 0.021,
-                                  (0.4, 0.4, 0.4, 1.0)),), mass=SEAT_MASS, parent="base",
-                    joint_type="prismatic", joint_pose=Pose(), axis=(0.0, 0.0, 1.0),
-                    limits=(-0.004, 0.004), friction=0.0, damping=2.0)
-        feet = tuple(Shape(Sphere(FOOT_RADIUS), Pose([FOOT_AT * np.cos(a), FOOT_AT * np.sin(a),
-                                                      floor + FOOT_RADIUS]))
-                     for a in (0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0))
-        disk = Shape(Cylinder(0.016, 0.004), Pose([0.0, 0.0, floor + 0.008]),
-                     (0.55, 0.5, 0.3, 1.0))
-        plug = Link("plug", (disk, *feet), mass=PLUG_MASS, parent="seat",
+        # The lock's chain: a static stub (base) -> the plug (turns about the keyhole's axis)
+        # -> the key (slides out along it). The plug is built turned back by the episode's
+        # angle, so the key starts at joint position 0, off the notch. Nothing but the
+        # key's bit touches the lock body, so the three engines' collision rules agree.
+        plug = Link("plug", (Shape(Sphere(RIM_RADIUS), Pose([0.0, 0.0, RIM_Z]),
+                                   (0.55, 0.5, 0.3, 1.0)),), mass=PLUG_MASS, parent="base",
                     joint_type="revolute",
                     joint_pose=Pose(q=Rotation.from_euler("z", -params["turn"]).as_quat()),
                     axis=(0.0, 0.0, 1.0), limits=(-0.5, 2.5), friction=0.0,
-                    contact_friction=PLUG_FRICTION)
+                    contact_friction=1.0)
         key = Link("key", key_shapes(), mass=KEY_MASS, parent="plug",
                    joint_type="prismatic", joint_pose=Pose(), axis=(0.0, 0.0, 1.0),
                    limits=(0.0, PULL_LIMIT), friction=0.0, damping=PULL_DAMPING,
                    contact_friction=KEY_FRICTION)
-        stub = (_box(-0.002, 0.002, -0.002, 0.002, floor + 0.014, floor + 0.018),)
-        art = Articulation("lock", stub, slot, (seat, plug, key))
-        return Scene(bodies=(TABLE, lock), articulations=(art,))
+        stub = (_box(-0.002, 0.002, -0.002, 0.002, RIM_Z - 0.002, RIM_Z + 0.002),)
+        art = Articulation("lock", stub, slot, (plug, key))
+        # The brake: its base is a speck on the hinge; the shoe turns about the lock's y.
+        shoe = Link("shoe", shoe_shapes(), mass=SHOE_MASS, parent="base",
+                    joint_type="revolute", joint_pose=Pose(), axis=(0.0, 1.0, 0.0),
+                    limits=(-0.2, 0.4), friction=0.0, contact_friction=1.0)
+        brake = Articulation("brake", (_box(-0.001, 0.001, -0.001, 0.001, -0.001, 0.001),),
+                             slot * Pose([HINGE[0], 0.0, HINGE[1]]), (shoe,))
+        return Scene(bodies=(TABLE, lock), articulations=(art, brake))
 
     # -------------------------------------------------------------- geometry of the episode
     def key_yaw(self, params: dict, q_turn: float) -> float:
@@ -254,9 +280,9 @@ class PullOutKey(Task):
         return params["yaw"] - params["turn"] + q_turn
 
     def grasp_pose(self, params: dict) -> Pose:
-        """Pads across the flag (closing along the key's y), the grasp centre on the head's
-        middle; of the two yaws that do that, the one that keeps the turn nearest the
-        wrist's rest."""
+        """Pads on the bow's faces (closing along the key's y), the grasp centre in the
+        bow's middle; of the two yaws that do that, the one that keeps the turn nearest
+        the wrist's rest."""
         yaw = self.key_yaw(params, 0.0)
         yaw = wrap(yaw + params["turn"] / 2.0)
         yaw = yaw - np.pi if yaw > np.pi / 2 else (yaw + np.pi if yaw < -np.pi / 2 else yaw)
@@ -267,11 +293,11 @@ class PullOutKey(Task):
     def pre_phase(self, sim: SimAdapter, ep: Episode) -> None:
         grasp = self.grasp_pose(ep.params)
         sim.hold(3)
-        # The open fingers (3.9 cm each side) clear the head: start around it.
+        # The open fingers (3.9 cm each side) clear the bow: start around it.
         sim.reset_robot(grasp, GRIPPER_MAX)
         sim.hold(2)
         for _ in range(3):  # close to light contact: ~2 N per pad
-            sim.step([0, 0, 0, 0, 0, 0, HEAD_RADIUS - 0.001])
+            sim.step([0, 0, 0, 0, 0, 0, BOW_HALF[1] - 0.001])
 
     # -------------------------------------------------------------- judging
     def key_joints(self, sim: SimAdapter) -> tuple[float, float]:
@@ -317,13 +343,13 @@ class PullOutKey(Task):
 
     # -------------------------------------------------------------- policies
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
-        grip = HEAD_RADIUS - self.expert_force / GRIP_STIFFNESS
+        grip = BOW_HALF[1] - self.expert_force / GRIP_STIFFNESS
         return KeyScript(self, ep, sim, grip, turn=0.0, max_turn=self.expert_turn,
                          pull_speed=0.005, start=self.grasp_pose(ep.params))
 
     def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
         turn = ep.params["turn"] + rng.normal(0.0, self.reference_angle_std)
-        grip = HEAD_RADIUS - self.reference_force / GRIP_STIFFNESS
+        grip = BOW_HALF[1] - self.reference_force / GRIP_STIFFNESS
         start = self.grasp_pose(ep.params)  # where it sent the hand (its own command)
         return KeyScript(self, ep, None, grip, turn=turn,
                          max_turn=abs(turn) / self.reference_turn_steps,

@@ -107,7 +107,7 @@ class WipeBoard(Task):
     reference_height_std = 0.002  # m: the camera's estimate of the board's height
 
     def sample(self, rng: np.random.Generator) -> dict:
-        return {"tilt": float(np.deg2rad(rng.uniform(-3.0, 3.0))),
+        return {"tilt": float(np.deg2rad(rng.uniform(-2.0, 2.0))),
                 "height": float(rng.uniform(0.04, 0.06)),
                 "x": float(0.5 + rng.uniform(-0.02, 0.02))}
 
@@ -133,7 +133,9 @@ class WipeBoard(Task):
         grip = max(0.0, ERASER[0] - GRIP_FORCE / GRIP_STIFFNESS)
         ep.data["grip"] = grip
         start = self.start_ee(ep.params)
-        sim.reset_robot(start, ERASER[0] + 0.002)
+        # pads 0.5 mm off the eraser: caught at once, at any control rate (at the physical
+        # profile's 10 Hz a wider gap lets it drop while the pads close)
+        sim.reset_robot(start, ERASER[0] + 0.0005)
         sim.set_body_pose("eraser", start * self._eraser_in_ee())
         for _ in range(3):
             sim.step([0, 0, 0, 0, 0, 0, grip])

@@ -95,7 +95,7 @@ class ViTaR(Method):
         rollout = RolloutConfig(**ctx.rollout)
         bounds = safety_bounds(rollout)
         spec = WorkerSpec(sim=ctx.sim, control_hz=ctx.control_hz, engine=ctx.engine,
-                          method="reference", rollout=ctx.rollout)
+                          method="reference", rollout=ctx.rollout, realism=ctx.realism)
         timing = {"collection_s": 0.0, "training_s": 0.0}
         for task in ctx.tasks:
             t0 = time.perf_counter()
