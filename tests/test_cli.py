@@ -13,15 +13,18 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float = 300):
+def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float = 300,
+            input_text: str | None = None):
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
     env.update(env_extra or {})
     return subprocess.run([sys.executable, "-m", "harness.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+                          capture_output=True, text=True, timeout=timeout,
+                          input=input_text if input_text is not None else "")
 
 
 @pytest.mark.parametrize("override,needle", [
-    ("suite=univtak", "unknown suite 'univtak'; valid: univtac"),
+    ("suite=univtak", "unknown suite 'univtak'; valid: physical, univtac"),
+    ("realism=mars", "unknown realism profile 'mars'; valid: nominal, physical"),
     ("method=vitarr", "unknown method 'vitarr'; valid: "),
     ("sim=gazebo", "unknown sim 'gazebo'; valid: maniskill, pybullet, robosuite"),
     ("tasks=[lift_cn]", "unknown task 'lift_cn'; valid: "),
@@ -53,7 +56,9 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     summary_path = out / "smoke" / "summary.json"
     assert f"summary: {summary_path}" in res.stdout
     summary = json.loads(summary_path.read_text())
-    assert set(summary["tasks"]) == {"lift_can", "insert_tube"}
+    from harness.protocol import load_suite
+
+    assert set(summary["tasks"]) == set(load_suite("univtac").tasks)
     for stats in summary["tasks"].values():
         assert stats["episodes"] == 2 and stats["num_errors"] == 0
         assert 0 <= stats["success_ci_low"] <= stats["success_rate"] <= stats["success_ci_high"]
@@ -65,7 +70,7 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     runs = client.search_runs([exp.experiment_id])
     parent = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
     children = [r for r in runs if r.data.tags.get("mlflow.parentRunId")]
-    assert len(parent) == 1 and len(children) == 2
+    assert len(parent) == 1 and len(children) == len(summary["tasks"])
     p = parent[0]
     assert p.info.run_id == summary["mlflow"]["parent_run_id"]
     assert {p.data.tags[k] for k in ("suite", "method", "sim")} == {"univtac", "reference",
