@@ -10,8 +10,8 @@ import pytest
 
 from adapters import ADAPTERS
 from harness.realism import RealismProfile, load_realism
-from harness.rollout import RolloutConfig, execute, observe
 from harness.rollout import Progress as Counters
+from harness.rollout import RolloutConfig, execute, observe
 from harness.tactile.checks import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
 from harness.tasks import TASKS
 from harness.tasks.base import task_rng
