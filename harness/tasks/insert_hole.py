@@ -35,6 +35,9 @@ SPEC = InsertionSpec(
     hole_half=(0.0108, 0.0108), chamfer=0.002, grasp_from_top=0.025,
     approach_height=0.03, target_depth=0.055, success_depth=0.04,
     tilt_tol=float(np.arccos(0.99)), hole_centre=(0.60, 0.0, 0.10),
+    # a cautious fixed push: at 6 mm per action MuJoCo's soft contacts let 75% of rim
+    # landings slide in (PhysX 27%); at 3 mm the engines agree better (55 / 25 / 38 of 40)
+    reference_speed=0.003,
     # the pads start 0.5 mm off the tube, so it is caught before it can fall: at the
     # physical profile's 10 Hz a wider gap lets it drop centimetres while they close
     pre_grasp_gap=0.0005)

@@ -86,7 +86,7 @@ class LiftBottlePhysical(Task):
     horizon = 60
     held_object = "bottle"
     slip_limit = 0.03
-    reference_margin = 3.0  # the reference's grip over statics, for the nominal bottle
+    reference_margin = 2.7  # the reference's grip over statics, for the nominal bottle
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"mass": float(rng.uniform(0.15, 0.6)),
