@@ -98,6 +98,7 @@ def cmd_list(_: list[str]) -> int:
     print("methods:   " + ", ".join(METHODS.names()))
     print("sims:      " + ", ".join(ADAPTERS.names()))
     print("protocols: " + ", ".join(group_options("protocol")))
+    print("realism:   " + ", ".join(group_options("realism")))
     print("executors: " + ", ".join(EXECUTORS))
     return 0
 
