@@ -15,10 +15,9 @@ import cv2
 import numpy as np
 
 from adapters import ADAPTERS
-from harness.overrides import apply_overrides
+from harness.overrides import apply_overrides, check_names
 from harness.protocol import eval_seed, realism_of_task
 from harness.realism import RealismProfile, load_realism
-from harness.registry import UnknownName
 from harness.rollout import run_episode
 from harness.tasks import TASKS
 from methods.reference import ScriptedExpert
@@ -38,13 +37,8 @@ class GalleryConfig:
     @staticmethod
     def from_overrides(overrides: list[str]) -> "GalleryConfig":
         cfg = apply_overrides(GalleryConfig(), overrides, "gallery")
-        try:
-            for s in cfg.sims:
-                ADAPTERS.check(s)
-            for t in cfg.tasks:
-                TASKS.check(t)
-        except UnknownName as exc:
-            raise ValueError(str(exc)) from exc
+        check_names(ADAPTERS, cfg.sims)
+        check_names(TASKS, cfg.tasks)
         for key in ("width", "height"):
             if not isinstance(getattr(cfg, key), int) or getattr(cfg, key) < 32:
                 raise ValueError(f"{key} must be an integer >= 32, got {getattr(cfg, key)!r}")

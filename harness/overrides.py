@@ -10,6 +10,18 @@ from typing import Any
 import yaml
 
 
+def check_names(registry: Any, names: list[str]) -> None:
+    """Every name known to the registry, or ValueError naming the bad one and the valid
+    ones (what a report command's validation raises)."""
+    from harness.registry import UnknownName
+
+    try:
+        for name in names:
+            registry.check(name)
+    except UnknownName as exc:
+        raise ValueError(str(exc)) from exc
+
+
 def apply_overrides(cfg: Any, overrides: list[str], what: str) -> Any:
     """Set each KEY=VALUE on cfg; an unknown key or a malformed override raises
     ValueError naming it and the valid keys."""

@@ -20,10 +20,9 @@ from pathlib import Path
 from adapters import ADAPTERS
 from adapters.checks import raw_steps_per_second, restore_error
 from harness import executors
-from harness.overrides import apply_overrides
+from harness.overrides import apply_overrides, check_names
 from harness.protocol import eval_seed, realism_of_task
 from harness.realism import load_realism
-from harness.registry import UnknownName
 from harness.tasks import TASKS
 from harness.tracking import Tracker
 from harness.worker import EpisodeSpec, WorkerSpec
@@ -49,13 +48,8 @@ class ParityConfig:
         return cfg
 
     def validate(self) -> None:
-        try:
-            for s in self.sims:
-                ADAPTERS.check(s)
-            for t in self.tasks:
-                TASKS.check(t)
-        except UnknownName as exc:
-            raise ValueError(str(exc)) from exc
+        check_names(ADAPTERS, self.sims)
+        check_names(TASKS, self.tasks)
         if not isinstance(self.episodes, int) or self.episodes < 1:
             raise ValueError(f"episodes must be a positive integer, got {self.episodes!r}")
         if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
