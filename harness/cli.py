@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
-GROUPS = ("sim", "method", "protocol", "executor")
+GROUPS = ("sim", "method", "protocol", "executor", "realism")
 
 
 class UsageError(ValueError):

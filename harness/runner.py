@@ -26,7 +26,7 @@ from adapters import ADAPTERS
 from harness import executors
 from harness.journal import Journal
 from harness.protocol import Suite, eval_seed, load_suite
-from harness.realism import load_realism
+from harness.realism import RealismProfile, load_realism
 from harness.registry import UnknownName
 from harness.rollout import RolloutConfig
 from harness.tasks import TASKS
@@ -87,9 +87,9 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
         METHODS.get(cfg["method"]["name"])(**method_cfg)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"method {cfg['method']['name']}: {exc}") from exc
-    realism_name = cfg.get("realism") or suite.realism
-    try:
-        realism = load_realism(realism_name)
+    try:  # realism=<profile> on the command line, else the suite's own
+        realism = (asdict(RealismProfile.from_dict(cfg["realism"])) if cfg.get("realism")
+                   else load_realism(suite.realism))
     except (UnknownName, ValueError) as exc:
         raise ConfigError(str(exc)) from exc
     worker = WorkerSpec(sim=cfg["sim"]["name"], control_hz=float(cfg["sim"]["control_hz"]),

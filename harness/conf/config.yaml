@@ -5,6 +5,7 @@ defaults:
   - method: reference
   - protocol: full
   - executor: processes
+  - realism: null   # none: the suite's profile (univtac: nominal, physical: physical)
   - _self_
 
 suite: univtac
@@ -12,7 +13,6 @@ tasks: null         # null: the suite's tasks; or a subset, e.g. tasks=[lift_can
 episodes: null      # null: the protocol's count per task
 seed: 0             # run seed: the method's training seed and the evaluation cohort
 variant: default    # ablation / configuration label, logged as the `variant` tag
-realism: null       # null: the suite's profile (univtac: nominal, physical: physical)
 output_dir: runs    # journals, summaries and (by default) the SQLite MLflow store
 run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
 resume: null        # a run name or folder under output_dir to continue

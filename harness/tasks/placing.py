@@ -47,19 +47,30 @@ class PlaceScript(ScriptedPolicy):
         self.task, self.ep, self.sim, self.spot, self.speed = task, ep, sim, spot, speed
         self.grip = grip
         self.base_in_ee = base_in_ee  # the object's base centre in the grasp frame
+        self.released = False
 
-    def _releasing(self, gripper_command: float) -> bool:
-        # The script only ever tightens from the pre-phase's grip and then holds its own:
-        # a command wider than both means the release began.
-        return gripper_command > max(self.grip, self.ep.data["grip"]) + 0.002
+    def _at_spot(self, ee: Pose) -> bool:
+        base = ee.apply(self.base_in_ee)
+        return bool(np.linalg.norm(base[:2] - self.spot.base[:2]) < 0.004
+                    and base[2] - self.spot.base[2] < 0.004)
+
+    def _releasing(self, ee: Pose, gripper_command: float) -> bool:
+        # The script tightens from the pre-phase's grip and holds its own; it opens only
+        # with the object set down on the spot. A wider command anywhere else (another
+        # policy's residual on the gripper) is not a release: the grip is restored. Once
+        # the real gripper has begun to open on the spot (seen in update), it stays open.
+        wider = gripper_command > max(self.grip, self.ep.data["grip"]) + 0.002
+        return self.released or (wider and self._at_spot(ee))
 
     def update(self, obs: Observation) -> None:
-        if self.sim is not None and not self._releasing(obs.robot.gripper_command):
+        if self._releasing(obs.robot.ee_pose, obs.robot.gripper_command):
+            self.released = True
+        elif self.sim is not None:
             self.base_in_ee = obs.robot.ee_pose.inv().apply(
                 self.task.object_base(self.sim, self.ep))
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if self._releasing(gripper_command):  # open fully, then back straight up
+        if self._releasing(ee, gripper_command):  # open fully, then back straight up
             if gripper_command < GRIPPER_MAX - 1e-4:
                 return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
             d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), self.speed, 0.1)
