@@ -13,7 +13,8 @@ from pathlib import Path
 
 from tests.test_cli import harness
 
-ARGS = ["episodes=4", "executor=serial", "seed=3", "progress_bar=false"]
+ARGS = ["tasks=[lift_can,insert_tube]", "episodes=4", "executor=serial", "seed=3",
+        "progress_bar=false"]
 COMPARED = ("episodes", "successes", "success_rate", "success_ci_low", "success_ci_high",
             "unsafe", "num_errors", "stop_reasons", "mean_progress")
 

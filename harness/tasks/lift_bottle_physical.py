@@ -63,6 +63,7 @@ class LiftHoldScript(ScriptedPolicy):
         self.task, self.ep, self.sim, self.grip = task, ep, sim, grip
         self.top = start_z + LIFT
         self.last_slip = 0.0
+        self.hold_q = task.grasp_pose(ep.params).q  # turned back to if anything turns it
 
     def update(self, obs: Observation) -> None:
         if self.sim is None:
@@ -75,7 +76,7 @@ class LiftHoldScript(ScriptedPolicy):
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if abs(gripper_command - self.grip) > 1e-4:
             return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
-        target = Pose([ee.p[0], ee.p[1], self.top], ee.q)
+        target = Pose([ee.p[0], ee.p[1], self.top], self.hold_q)
         d = move_towards(ee, target, 0.01, 0.1)
         return np.concatenate([d, [self.grip]])
 

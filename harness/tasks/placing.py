@@ -48,6 +48,9 @@ class PlaceScript(ScriptedPolicy):
         self.grip = grip
         self.base_in_ee = base_in_ee  # the object's base centre in the grasp frame
         self.released = False
+        # The grasp's orientation is held all the way: a turn of the hand put in by another
+        # policy (a residual) is turned back, not carried to the spot.
+        self.hold_q = task.grasp_pose(ep.params).q
 
     def _at_spot(self, ee: Pose) -> bool:
         base = ee.apply(self.base_in_ee)
@@ -91,7 +94,7 @@ class PlaceScript(ScriptedPolicy):
             goal = self.spot.base  # centred: set it down and let go
             if base[2] - goal[2] < 0.0015:
                 return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
-        target = Pose(ee.p + (goal - base), ee.q)
+        target = Pose(ee.p + (goal - base), self.hold_q)
         d = move_towards(ee, target, self.speed, 0.1)
         return np.concatenate([d, [self.grip]])
 

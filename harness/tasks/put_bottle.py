@@ -61,7 +61,7 @@ class PutBottle(Placing):
     instruction = "put the bottle into the shelf"
     horizon = 120
     place_tolerance = (0.01, 0.05)
-    reference_shelf_std = 0.015  # m: the camera's estimate of the shelf's depth position
+    reference_shelf_std = 0.02  # m: the camera's estimate of the shelf's depth position
     # A rigid-body pinch of a cylinder creeps under load well above the static
     # m g / (2 mu) = 2.5 N per pad: at 15 N it slides ~1 mm per step in all three engines,
     # at 30 N not at all. The reference's grip (8x statics) creeps ~2 cm over the carry in
