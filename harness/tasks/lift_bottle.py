@@ -2,12 +2,11 @@
 on the spot beside the wall.
 
 Description:
-    A bottle (6 cm body, 2.4 cm neck, 17 cm long) lies on its side, neck towards a wall with
-    a 6 cm ledge at its foot. The
-    pre-phase places the open gripper around the body (pitched about the grasp axis) and
+    A bottle (6 cm body, 2.4 cm neck, 17 cm long) lies on its side, neck towards a 14 cm
+    step whose back is a wall (flush with the step's top). The pre-phase places the open gripper around the body (pitched about the grasp axis) and
     closes to light contact. The policy must choose the grip, lift the bottle, turn it
     neck-up by rotating about the grasp axis without letting it pivot in the pads, carry it
-    to the spot on the ledge against the wall, set it down and let go.
+    to the spot on the step, 3 mm from the wall's face, set it down and let go.
 Randomisations:
     bottle x +-1 cm, y +-5 cm, yaw +-10 deg; grasp pitch -15..0 deg; grasp point +-1 cm
     along the body (the pre-phase's aim error); mass 0.15-0.45 kg (its fill, which the
@@ -18,10 +17,12 @@ Success conditions:
     press > 8 mm.
 
 Deviations from UniVTAC, for a rigid-body port: the bottle is turned upright in the hand and
-set down on a 6 cm ledge against the wall (the spot is 3 mm from it) rather than pivoted up
-against the wall, which rigid contacts do not reproduce alike in three engines; the ledge
-keeps the hand, horizontal after the turn, off the table (the Panda's forearm meets the
-table with the hand 6 cm up); the bottle is two cylinders.
+set down on a 14 cm step by the wall (the spot is 3 mm from its face) rather than pivoted up
+against the wall, which rigid contacts do not reproduce alike in three engines. The step
+keeps the hand, horizontal after the turn, off the table: with the base on the table the
+Panda's forearm (PyBullet) or wrist link (PhysX) meets it; at 6 and 10 cm PhysX still did.
+The wall ends flush with the step's top (the fingers point at it after the turn; a taller
+wall was not measured). The bottle is two cylinders.
 What touch reveals here: a grip too loose for the turn - the bottle pivots about the pads'
 normal (twist on both gels) and is set down tilted - the reference's failure.
 """
@@ -136,8 +137,8 @@ class LiftBottle(Task):
         bottle = Body("bottle", bottle_shapes(), self._lying(params), mass=params["mass"],
                       friction=FRICTION)
         grey = (0.6, 0.6, 0.65, 1.0)
-        # the wall rises 4 cm over the ledge: higher, the fingers (pointing at it after the
-        # turn) would meet it
+        # the wall (0.14 m) ends flush with the step's top: the fingers point at it after
+        # the turn, and a taller wall was not measured
         wall = Body("wall", (Shape(Box((0.08, 0.01, 0.07)), Pose([0, -0.01, 0.07]), grey),
                              Shape(Box((0.08, 0.03, LEDGE / 2)), Pose([0, 0.03, LEDGE / 2]),
                                    (0.5, 0.5, 0.55, 1.0))),
