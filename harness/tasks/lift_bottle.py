@@ -4,9 +4,10 @@ on the spot beside the wall.
 Description:
     A bottle (6 cm body, 2.4 cm neck, 17 cm long) lies on its side, neck towards a 14 cm
     step whose back is a wall (flush with the step's top). The pre-phase places the open
-    gripper around the body (pitched about the grasp axis) and closes to light contact. The policy must choose the grip, lift the bottle, turn it
-    neck-up by rotating about the grasp axis without letting it pivot in the pads, carry it
-    to the spot on the step, 3 mm from the wall's face, set it down and let go.
+    gripper around the body (pitched about the grasp axis) and closes to light contact. The
+    policy must choose the grip, lift the bottle, turn it neck-up by rotating about the
+    grasp axis without letting it pivot in the pads, carry it to the spot on the step, 3 mm
+    from the wall's face, set it down and let go.
 Randomisations:
     bottle x +-1 cm, y +-5 cm, yaw +-10 deg; grasp pitch -15..0 deg; grasp point +-1 cm
     along the body (the pre-phase's aim error); mass 0.15-0.45 kg (its fill, which the
