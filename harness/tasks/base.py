@@ -18,10 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from adapters.base import SimAdapter
+from adapters.base import GripperModel, SimAdapter
 from harness.geometry import Pose, apply_delta_rotation, rotation_delta
 from harness.scene import Body, Box, Scene, Shape
 from harness.types import GRIPPER_MAX
+
+# The common finger servo's stiffness: scripts turn a grip force into a finger command.
+GRIP_STIFFNESS = GripperModel().stiffness
 
 TABLE = Body("table", (Shape(Box((0.45, 0.6, 0.02)), rgba=(0.55, 0.45, 0.35, 1.0)),),
              Pose([0.45, 0.0, -0.02]), friction=1.0)
@@ -109,6 +112,10 @@ class Task(ABC):
         return float(np.linalg.norm(point - s.robot.ee_pose.p))
 
     @staticmethod
+    def touching_a_pad(sim: SimAdapter, body: str) -> bool:
+        return any(c.body == body for pad in ("left", "right") for c in sim.contacts(pad))
+
+    @staticmethod
     def touching_both_pads(sim: SimAdapter, body: str) -> bool:
         return all(any(c.body == body for c in sim.contacts(pad)) for pad in ("left", "right"))
 
@@ -146,5 +153,5 @@ def scripted_servo(sim: SimAdapter, target: Pose, gripper: float, max_step: floa
     return max_steps
 
 
-__all__ = ["Episode", "Task", "TABLE", "GRIPPER_MAX", "task_rng", "move_towards", "predict",
-           "scripted_servo"]
+__all__ = ["Episode", "Task", "TABLE", "GRIP_STIFFNESS", "GRIPPER_MAX", "task_rng",
+           "move_towards", "predict", "scripted_servo"]

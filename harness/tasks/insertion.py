@@ -27,10 +27,9 @@ from adapters.base import SimAdapter
 from harness.geometry import Pose, apply_delta_rotation, rotation_delta, rotation_distance
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Body, Box, Cylinder, Scene, Shape
-from harness.tasks.base import TABLE, Episode, Task
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
 from harness.types import Observation
 
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel: scripts plan forces with it
 MAX_TURN = 0.05  # rad per action of the scripts: a faster turn flings a long peg in the pads
 
 
@@ -270,9 +269,6 @@ class Insertion(Task):
             entrance = entrance - axis * (entrance[2] / axis[2])
         return float(-peg.p[2]), float(np.linalg.norm(entrance[:2])), tilt
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        depth, lateral, tilt = self.in_hole(sim, ep)
-        return f"depth {depth:.4f} lateral {lateral:.4f} tilt {np.rad2deg(tilt):.1f}"
 
     def success(self, sim: SimAdapter, ep: Episode) -> bool:
         depth, lateral, tilt = self.in_hole(sim, ep)
@@ -283,7 +279,7 @@ class Insertion(Task):
         reason = super().early_stop(sim, ep)
         if reason:
             return reason
-        touching = any(c.body == "peg" for pad in ("left", "right") for c in sim.contacts(pad))
+        touching = self.touching_a_pad(sim, "peg")
         return None if touching else "dropped"
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:

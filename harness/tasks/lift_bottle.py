@@ -37,14 +37,13 @@ from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Body, Box, Cylinder, Scene, Shape
-from harness.tasks.base import TABLE, Episode, Task, move_towards, scripted_servo
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards, scripted_servo
 from harness.tasks.lift_can import LiftCanScript, upright_target
 from harness.types import GRIPPER_MAX, Observation
 
 RADIUS, BODY_LEN, NECK_R, NECK_LEN = 0.03, 0.12, 0.012, 0.05
 LENGTH = BODY_LEN + NECK_LEN
 FRICTION = 0.5
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
 LEDGE = 0.14  # height of the ledge at the wall's foot the bottle stands on
 SPOT = np.array([0.5, -0.12, LEDGE])  # where the base should stand
 WALL_Y = SPOT[1] - RADIUS - 0.003  # the wall's face, beyond the spot
@@ -171,7 +170,7 @@ class LiftBottle(Task):
         return sim.state().bodies["bottle"].pose.axis(2)
 
     def held(self, sim: SimAdapter) -> bool:
-        return any(c.body == "bottle" for pad in ("left", "right") for c in sim.contacts(pad))
+        return self.touching_a_pad(sim, "bottle")
 
     def success(self, sim: SimAdapter, ep: Episode) -> bool:
         base = self.base_point(sim)
@@ -198,10 +197,6 @@ class LiftBottle(Task):
         upright = np.clip(self.axis(sim)[2], 0.0, 1.0)
         return float(np.clip(0.5 * upright + 0.5 * closer * upright, 0.0, 0.999))
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        base = self.base_point(sim)
-        return (f"axis_z {self.axis(sim)[2]:.3f} base {np.round(base - SPOT, 3)} "
-                f"held {self.held(sim)} slip {self.slip(sim, ep):.3f}")
 
     # -------------------------------------------------------------- policies
     def _neck_in_ee(self, ee: Pose, axis_world: np.ndarray) -> np.ndarray:

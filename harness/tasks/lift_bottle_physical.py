@@ -30,14 +30,13 @@ from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Body, Cylinder, Scene, Shape
-from harness.tasks.base import TABLE, Episode, Task, move_towards
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
 from harness.types import Observation
 
 RADIUS, HEIGHT, FRICTION = 0.03, 0.14, 0.6
 BOTTLE_X = 0.5
 LIFT = 0.10
 HOLD_STEPS = 10
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
 MARGIN = 8.0  # grip over the static m g / (2 mu) that keeps creep small (see above)
 NOMINAL_MASS = 0.3  # what the reference sizes its grip for: a half-full bottle
 DOWN = Rotation.from_euler("z", np.pi / 2) * Rotation.from_euler("x", np.pi)  # pads close along x
@@ -132,8 +131,7 @@ class LiftBottlePhysical(Task):
         ep.data["last_slip"] = slip
         top = self._base_height(sim) > LIFT - 0.01 and held and slip < 0.015
         ep.data["steady_steps"] = ep.data.get("steady_steps", 0) + 1 if top and steady else 0
-        if self._base_height(sim) > 0.03 and not any(
-                c.body == "bottle" for pad in ("left", "right") for c in sim.contacts(pad)):
+        if self._base_height(sim) > 0.03 and not self.touching_a_pad(sim, "bottle"):
             return "dropped"
         return None
 
@@ -146,9 +144,6 @@ class LiftBottlePhysical(Task):
         steady = ep.data.get("steady_steps", 0) / HOLD_STEPS
         return float(np.clip(held * (0.7 * lift + 0.3 * steady), 0.0, 0.999))
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        return (f"base {self._base_height(sim):.4f} slip {self.slip(sim, ep):.4f} "
-                f"steady {ep.data.get('steady_steps', 0)}")
 
     # -------------------------------------------------------------- policies
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:

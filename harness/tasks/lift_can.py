@@ -31,14 +31,13 @@ from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Body as SceneBody
 from harness.scene import Cylinder, Scene, Shape
-from harness.tasks.base import TABLE, Episode, Task, move_towards, scripted_servo
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards, scripted_servo
 from harness.types import GRIPPER_MAX, Observation
 
 CAN_LENGTH = 0.11
 CAN_MASS = 0.35  # kg, a full 330 ml can
 CAN_FRICTION = 0.5
 LIFT_HEIGHT = 0.12  # m of lift for the grasp point
-GRIP_STIFFNESS = 2000.0  # must match adapters.base.GripperModel: scripts plan forces with it
 
 
 def can_axis(sim: SimAdapter, body: str = "can") -> np.ndarray:
@@ -159,7 +158,7 @@ class LiftCan(Task):
         reason = super().early_stop(sim, ep)
         if reason:
             return reason
-        touching = any(c.body == "can" for pad in ("left", "right") for c in sim.contacts(pad))
+        touching = self.touching_a_pad(sim, "can")
         ee_up = sim.state().robot.ee_pose.p[2] - sim.state().bodies["can"].pose.p[2]
         if not touching and ee_up > 0.03:
             return "dropped"

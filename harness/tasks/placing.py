@@ -17,10 +17,8 @@ import numpy as np
 from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
-from harness.tasks.base import Episode, Task, move_towards
+from harness.tasks.base import GRIP_STIFFNESS, Episode, Task, move_towards
 from harness.types import GRIPPER_MAX, Observation
-
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
 
 
 @dataclass(frozen=True)
@@ -164,12 +162,9 @@ class Placing(Task):
         tilt = float(np.arccos(np.clip(pose.axis(2)[2], -1.0, 1.0)))
         return base - spot.base, tilt
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        off, tilt = self.placed(sim, ep)
-        return f"off {np.round(off, 4)} tilt {np.rad2deg(tilt):.1f} held {self.touching_pads(sim)}"
 
     def touching_pads(self, sim: SimAdapter) -> bool:
-        return any(c.body == "object" for pad in ("left", "right") for c in sim.contacts(pad))
+        return self.touching_a_pad(sim, "object")
 
     def success(self, sim: SimAdapter, ep: Episode) -> bool:
         off, tilt = self.placed(sim, ep)

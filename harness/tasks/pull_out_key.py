@@ -54,10 +54,8 @@ from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
-from harness.tasks.base import TABLE, Episode, Task, move_towards
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
 from harness.types import GRIPPER_MAX, Observation
-
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel: scripts plan forces with it
 
 # Lock (slot frame: origin on the keyhole's axis at the top of the face plate, z up, x
 # towards the notch). All in metres.
@@ -322,8 +320,7 @@ class PullOutKey(Task):
         reason = super().early_stop(sim, ep)
         if reason:
             return reason
-        touching = any(c.body == "lock/key" for pad in ("left", "right")
-                       for c in sim.contacts(pad))
+        touching = self.touching_a_pad(sim, "lock/key")
         return None if touching else "dropped"
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
@@ -334,12 +331,6 @@ class PullOutKey(Task):
         held = 1.0 if self.touching_both_pads(sim, "lock/key") else 0.5
         return float(held * (0.4 * aligned + 0.6 * pulled))
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        q_turn, q_pull = self.key_joints(sim)
-        ee = sim.state().robot.ee_pose
-        return (f"key off {np.rad2deg(ep.params['turn'] - q_turn):+.2f} deg, "
-                f"pulled {q_pull:.4f}, hand yaw {np.rad2deg(hand_yaw(ee)):+.1f} "
-                f"slip {self.slip(sim, ep):.4f}")
 
     # -------------------------------------------------------------- policies
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:

@@ -31,7 +31,7 @@ from adapters.base import SimAdapter
 from harness.geometry import Pose
 from harness.policies import ScriptedPolicy, approach_gripper
 from harness.scene import Body, Box, Scene, Shape
-from harness.tasks.base import TABLE, Episode, Task, move_towards
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
 from harness.types import Observation
 
 ERASER = (0.015, 0.03, 0.015)  # half extents: across the pads (x), along the sweep (y), z
@@ -41,7 +41,6 @@ BOARD_HALF = (0.1, 0.16, 0.01)
 SWEEP = (-0.1, 0.1)  # y of the eraser's centre at the start and the end
 BINS = 20
 GRIP_FORCE = 20.0
-GRIP_STIFFNESS = 2000.0  # adapters.base.GripperModel
 DOWN = Rotation.from_euler("z", np.pi / 2) * Rotation.from_euler("x", np.pi)  # pads close along x
 
 
@@ -163,7 +162,7 @@ class WipeBoard(Task):
         k = self._bin(sim)
         if k is not None and self.gap(sim, ep) < 0.001:
             ep.data["wiped"][k] = True
-        if not any(c.body == "eraser" for pad in ("left", "right") for c in sim.contacts(pad)):
+        if not self.touching_a_pad(sim, "eraser"):
             return "dropped"
         return None
 
@@ -180,9 +179,6 @@ class WipeBoard(Task):
         gentle = 1.0 if ep.max_slip < 0.01 else 0.5
         return float(np.clip(gentle * (0.5 * along + 0.5 * self.wiped_fraction(ep)), 0, 0.999))
 
-    def debug(self, sim: SimAdapter, ep: Episode) -> str:
-        return (f"gap {self.gap(sim, ep) * 1000:.2f} mm wiped {self.wiped_fraction(ep):.2f} "
-                f"slip {self.slip(sim, ep):.4f}")
 
     # -------------------------------------------------------------- policies
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
