@@ -3,7 +3,7 @@
 PYTHON ?= python3
 PIP_FLAGS ?= --quiet --disable-pip-version-check
 
-.PHONY: install run smoke test lint bench ui
+.PHONY: install run smoke test test-fast lint bench ui
 
 install:
 	bash scripts/install-vulkan.sh
@@ -15,11 +15,15 @@ run: install            ## the main job: ViTaR on the univtac suite, PyBullet
 smoke: install          ## a few episodes per task, end to end
 	harness run suite=univtac method=reference protocol=smoke
 
-lint: install
+lint: install           ## style, and the layers' import contracts (pyproject.toml)
 	$(PYTHON) -m ruff check .
+	lint-imports --no-cache
 
-test: lint              ## what CI runs
+test: lint              ## what CI runs: every test
 	$(PYTHON) -m pytest -q
+
+test-fast: lint         ## the fast tier: everything but the every-simulator and CLI tests
+	$(PYTHON) -m pytest -q -m "not slow"
 
 bench: install          ## speed figures (benchmarks/run.py)
 	$(PYTHON) -m benchmarks.run

@@ -3,7 +3,7 @@ for every adapter (PyBullet from pybullet_data's URDF, SAPIEN from ManiSkill3's)
 
 Changes to the shipped file, each for the tactile contract:
 - every finger collision shape is replaced by one box pad (the gel), so every finger
-  contact is a pad contact and the pad frame is exact (geometry in adapters/base.py);
+  contact is a pad contact and the pad frame is exact (geometry in harness/kernel/robot.py);
 - the finger mimic is dropped: both fingers run the common gripper servo themselves;
 - both fingers get the same inertia in every engine (0.1 kg, a small block's inertia),
   so the common servo has the same dynamics everywhere (ManiSkill3's 15 g fingers make an
@@ -21,7 +21,7 @@ import re
 import tempfile
 from pathlib import Path
 
-from adapters.base import GRASP_IN_HAND, PAD_HALF_LENGTH, PAD_HALF_WIDTH, PAD_THICKNESS
+from harness.kernel.robot import GRASP_IN_HAND, PAD_HALF_LENGTH, PAD_HALF_WIDTH, PAD_THICKNESS
 
 FINGER_JOINT_Z = 0.0584  # finger joints sit this far down the hand's z
 PAD_CENTRE_Z_IN_FINGER = GRASP_IN_HAND - FINGER_JOINT_Z

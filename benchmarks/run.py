@@ -24,13 +24,16 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from adapters import ADAPTERS
-from adapters.checks import engine_steps_per_second, raw_steps_per_second
-from harness import executors
-from harness.rollout import run_episode
-from harness.tactile.checks import tactile_cost_ms
+from harness.checks.adapter import engine_steps_per_second, raw_steps_per_second
+from harness.checks.tactile import tactile_cost_ms
+from harness.kernel.catalog import SIMS
+from harness.runtime import executors
+from harness.runtime.bases import ScriptedReference
+from harness.runtime.jobs import EpisodeJob
+from harness.runtime.rollout import run_episode
+from harness.runtime.simulator import make_sim
+from harness.runtime.worker import WorkerSpec
 from harness.tasks import TASKS
-from harness.worker import EpisodeSpec, WorkerSpec
 from methods.reference import FrozenReference
 
 
@@ -41,7 +44,7 @@ def harness_steps_per_second(sim, task_name: str, episodes: int) -> tuple[float,
     steps, wall, reset = 0, 0.0, 0.0
     for i in range(episodes):
         t0 = time.perf_counter()
-        rec = run_episode(sim, task, FrozenReference(), 1_000_000 + i)
+        rec = run_episode(sim, task, FrozenReference(), ScriptedReference(), 1_000_000 + i)
         wall += time.perf_counter() - t0
         steps += rec.steps
         t0 = time.perf_counter()
@@ -52,7 +55,7 @@ def harness_steps_per_second(sim, task_name: str, episodes: int) -> tuple[float,
 
 def episodes_per_second(workers: int, episodes: int) -> float:
     spec = WorkerSpec(sim="pybullet", method="reference")
-    specs = [EpisodeSpec(t, i, 1_000_000 + i) for i in range(episodes // 2)
+    specs = [EpisodeJob(t, i, 1_000_000 + i) for i in range(episodes // 2)
              for t in ("lift_can", "insert_tube")]
     t0 = time.perf_counter()
     n = sum(1 for _ in executors.run("processes", spec, specs, workers=workers))
@@ -94,14 +97,14 @@ def main() -> None:
                                  formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--steps", type=int, default=500, help="steps per raw measurement")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
-    ap.add_argument("--sims", nargs="*", default=ADAPTERS.names())
+    ap.add_argument("--sims", nargs="*", default=SIMS.names())
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
-    threadpool_limits(1)  # as in every harness worker (see harness/worker.py)
+    threadpool_limits(1)  # as in every harness worker (see harness/runtime/worker.py)
 
     out: dict[str, float] = {}
     for name in args.sims:
-        sim = ADAPTERS.get(name)()
+        sim = make_sim(name)
         out[f"{name}/engine_steps_per_s"] = engine_steps_per_second(sim, args.steps)
         out[f"{name}/adapter_steps_per_s"] = raw_steps_per_second(sim, args.steps)
         for task in TASKS.names():

@@ -1,4 +1,5 @@
-"""Scripted chunking policies: the shape shared by every task's expert and frozen reference.
+"""Scripted chunking policies: the shape shared by every task's expert and frozen reference,
+and the motion pieces their rules are made of.
 
 A scripted policy is a per-step rule of the robot's own state (and of whatever the policy
 believes about the world). A chunk is that rule rolled forward on the policy's prediction of
@@ -11,9 +12,43 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from harness.geometry import Pose
-from harness.tasks.base import predict
-from harness.types import GRIPPER_MAX, Observation
+from harness.kernel.geometry import Pose, apply_delta_rotation, rotation_delta
+from harness.kernel.types import GRIPPER_MAX, Observation
+
+# How much wider than its own grip a command may be before a script tightens first.
+GRIP_SLACK = 1e-4  # m
+# How much wider than the grip an opening must be to count as a release.
+RELEASE_MARGIN = 0.002  # m
+
+
+def move_towards(current: Pose, target: Pose, max_step: float, max_rot: float) -> np.ndarray:
+    """The first 6 numbers of a delta_ee action moving current towards target, with the
+    translation and rotation capped per step (straight line, shortest rotation)."""
+    d = target.p - current.p
+    dist = np.linalg.norm(d)
+    if dist > max_step:
+        d = d * (max_step / dist)
+    r = rotation_delta(current.q, target.q)
+    ang = np.linalg.norm(r)
+    if ang > max_rot:
+        r = r * (max_rot / ang)
+    return np.concatenate([d, r])
+
+
+def predict(pose: Pose, action: np.ndarray) -> Pose:
+    """Where the grasp frame would be after an action if the robot tracked it exactly
+    (how scripted policies extrapolate the steps of a chunk)."""
+    return Pose(pose.p + action[:3], apply_delta_rotation(pose.q, action[3:6]))
+
+
+def approach_gripper(current: float, target: float, rate: float = 0.02) -> float:
+    """An absolute gripper command that moves towards target within the per-action limit."""
+    return float(current + np.clip(target - current, -rate, rate))
+
+
+def gripper_only(command: float) -> np.ndarray:
+    """An action that holds the arm still and sets the gripper command."""
+    return np.array([0, 0, 0, 0, 0, 0, command])
 
 
 class ChunkPolicy(ABC):
@@ -49,7 +84,53 @@ class ScriptedPolicy(ChunkPolicy):
             ee, grip = predict(ee, a), float(np.clip(a[6], 0.0, GRIPPER_MAX))
         return chunk
 
+    @staticmethod
+    def settle_grip(gripper_command: float, grip: float, loosen: bool = False
+                    ) -> np.ndarray | None:
+        """Grip before moving: while the command is wider than the script's grip (the
+        pre-phase's light contact, or another policy's residual), the arm holds still and
+        the gripper closes towards it; with `loosen`, a tighter command is opened back to
+        the grip the same way. None once the command is at the grip."""
+        off = gripper_command - grip
+        if off > GRIP_SLACK or (loosen and -off > GRIP_SLACK):
+            return gripper_only(approach_gripper(gripper_command, grip))
+        return None
 
-def approach_gripper(current: float, target: float, rate: float = 0.02) -> float:
-    """An absolute gripper command that moves towards target within the per-action limit."""
-    return float(current + np.clip(target - current, -rate, rate))
+
+class SpotRelease:
+    """Letting go of a carried object on its spot, the same for every script that sets an
+    object down: the release starts only with the object's base on the spot (an opening
+    anywhere else - another policy's residual on the gripper - is not a release and the
+    script's grip is restored), and once the gripper has begun to open there it stays open:
+    open fully, then back straight up."""
+
+    def __init__(self, spot: np.ndarray, tolerance: float, retreat_speed: float) -> None:
+        self.spot = np.asarray(spot, dtype=float)  # where the base should come to rest
+        self.tolerance = tolerance  # m, across and above the spot
+        self.retreat_speed = retreat_speed
+        self.released = False
+
+    def at_spot(self, base: np.ndarray) -> bool:
+        return bool(np.linalg.norm(base[:2] - self.spot[:2]) < self.tolerance
+                    and base[2] - self.spot[2] < self.tolerance)
+
+    def releasing(self, base: np.ndarray, gripper_command: float, grip: float) -> bool:
+        return self.released or (gripper_command > grip + RELEASE_MARGIN and self.at_spot(base))
+
+    def note(self, base: np.ndarray, gripper_command: float, grip: float) -> bool:
+        """Once per decision, from the real robot: latch the release once it has begun."""
+        if self.releasing(base, gripper_command, grip):
+            self.released = True
+        return self.released
+
+    @staticmethod
+    def let_go(gripper_command: float) -> np.ndarray:
+        """The script's own opening, once the object stands on the spot."""
+        return gripper_only(approach_gripper(gripper_command, GRIPPER_MAX))
+
+    def action(self, ee: Pose, gripper_command: float) -> np.ndarray:
+        """Open fully, then back straight up 3 cm."""
+        if gripper_command < GRIPPER_MAX - GRIP_SLACK:
+            return self.let_go(gripper_command)
+        d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), self.retreat_speed, 0.1)
+        return np.concatenate([d, [GRIPPER_MAX]])

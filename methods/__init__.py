@@ -1,9 +1,4 @@
-"""Registered methods. `reference` is the frozen contact-blind base policy alone."""
-
-from harness.registry import Registry
-
-METHODS = Registry("method", {
-    "reference": "methods.reference:FrozenReference",
-    "expert": "methods.reference:ScriptedExpert",
-    "vitar": "methods.vitar.method:ViTaR",
-})
+"""The registered methods: each module or package here registers itself in
+harness.kernel.catalog.METHODS (found by discovery), as a "module:Class" string with its
+settings dataclass, the single source of its defaults. Its `__init__` (or module) must stay
+light: torch and the like are imported only by the implementation a run names."""

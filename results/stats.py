@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from harness.types import EpisodeRecord
+from harness.kernel.types import EpisodeRecord
 
 Z95 = 1.959963984540054
 

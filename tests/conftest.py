@@ -1,15 +1,16 @@
-"""Shared fixtures: every adapter the registry knows, and a toy scene for contract tests."""
+"""Shared fixtures: every registered simulator (with its tactile pads), the way a run
+builds it."""
 
 from __future__ import annotations
 
 import pytest
 
-from adapters import ADAPTERS
-from adapters.checks import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block  # noqa: F401
+from harness.kernel.catalog import SIMS
+from harness.runtime.simulator import make_sim
 
 
-@pytest.fixture(params=ADAPTERS.names(), scope="module")
+@pytest.fixture(params=SIMS.names(), scope="module")
 def adapter(request):
-    sim = ADAPTERS.get(request.param)()
+    sim = make_sim(request.param)
     yield sim
     sim.close()

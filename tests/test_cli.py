@@ -17,7 +17,7 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
             input_text: str | None = None):
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
     env.update(env_extra or {})
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], cwd=cwd, env=env,
+    return subprocess.run([sys.executable, "-m", "harness", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=timeout,
                           input=input_text if input_text is not None else "")
 
@@ -31,8 +31,15 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
     ("episodes=-3", "episodes must be a positive integer, got -3"),
     ("protocol=quick", "unknown protocol 'quick'; valid: full, smoke"),
     ("executor.workers=0", "executor.workers must be a positive integer"),
-    ("nonsense=1", "Could not override 'nonsense'"),
+    ("nonsense=1", "unknown run setting 'nonsense'; valid: base, episodes, "),
     ("method=vitar method.ram=best", "vitar ram 'best' is not one of: egm_greedy"),
+    ("method=vitar method.colour=red", "unknown method (vitar) setting 'method.colour'; valid: "
+                                       "branches, egm_loss, "),
+    ("method=vitar method.use_z=maybe", "method.use_z=maybe"),
+    ("sim.engine.bogus=1", "unknown sim.engine (pybullet) setting 'sim.engine.bogus'; valid: "
+                           "arm_position_gain, detailed_visuals"),
+    ("base=vla", "unknown base 'vla'; valid: scripted"),
+    ("realism.latency_s=-1", "realism latency_s must be >= 0, got -1.0"),
 ])
 def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, needle):
     out = tmp_path / "out"
@@ -56,7 +63,7 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     summary_path = out / "smoke" / "summary.json"
     assert f"summary: {summary_path}" in res.stdout
     summary = json.loads(summary_path.read_text())
-    from harness.protocol import load_suite
+    from harness.runtime.protocol import load_suite
 
     assert set(summary["tasks"]) == set(load_suite("univtac").tasks)
     for stats in summary["tasks"].values():
@@ -73,8 +80,9 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     assert len(parent) == 1 and len(children) == len(summary["tasks"])
     p = parent[0]
     assert p.info.run_id == summary["mlflow"]["parent_run_id"]
-    assert {p.data.tags[k] for k in ("suite", "method", "sim")} == {"univtac", "reference",
-                                                                     "pybullet"}
+    assert [p.data.tags[k] for k in ("suite", "method", "sim", "base")] == [
+        "univtac", "reference", "pybullet", "scripted"]
+    assert p.data.params["base.name"] == "scripted"
     assert p.data.tags["git_commit"]
     assert p.data.params["method.name"] == "reference" and "rollout.chunk_size" in p.data.params
     assert p.data.metrics["eval/mean_success_rate"] == pytest.approx(summary["mean_success_rate"])
@@ -105,6 +113,25 @@ def test_list_names_everything_that_can_be_chosen(tmp_path):
     res = harness("list", cwd=tmp_path)
     assert res.returncode == 0
     assert "lift_can" in res.stdout and "reference" in res.stdout and "pybullet" in res.stdout
+    assert "bases:     scripted" in res.stdout
+
+
+def test_config_prints_every_default_from_its_one_source(tmp_path):
+    """The method's defaults come from its settings dataclass, the engine's from the
+    adapter's, and a suite chooses its realism profile unless the command line does."""
+    import yaml
+
+    from adapters.robosuite.settings import RobosuiteSettings
+    from methods.vitar.config import ViTaRConfig
+
+    res = harness("config", "method=vitar", "sim=robosuite", "suite=physical", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    cfg = yaml.safe_load(res.stdout)
+    assert {k: v for k, v in cfg["method"].items() if k != "name"} == ViTaRConfig().to_dict()
+    assert cfg["sim"]["engine"] == RobosuiteSettings().__dict__
+    assert cfg["realism"]["name"] == "physical" and cfg["realism"]["control_hz"] == 10
+    res = harness("config", "suite=physical", "realism=nominal", cwd=tmp_path)
+    assert yaml.safe_load(res.stdout)["realism"]["name"] == "nominal"
 
 
 def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
@@ -128,7 +155,8 @@ def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
 
 def test_parity_rejects_unknown_settings(tmp_path):
     res = harness("parity", "simz=[pybullet]", cwd=tmp_path)
-    assert res.returncode == 2 and "unknown parity setting 'simz'; valid: sims" in res.stderr
+    assert res.returncode == 2, res.stderr
+    assert "unknown parity setting 'simz'; valid: episodes, output_dir" in res.stderr
 
 
 def test_tactile_report_writes_the_strip_and_logs_it(tmp_path):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from harness.geometry import Pose, apply_delta_rotation, pose_error, rotation_delta
+from harness.kernel.geometry import Pose, apply_delta_rotation, pose_error, rotation_delta
 
 
 def test_compose_and_invert():

@@ -2,8 +2,8 @@ import json
 
 import pytest
 
-from harness.journal import Journal
-from harness.types import EpisodeRecord
+from harness.kernel.types import EpisodeRecord
+from harness.runtime.journal import Journal
 
 
 def _rec(task, i):
@@ -17,7 +17,7 @@ def test_records_survive_reopening(tmp_path):
     j.close()
     j2 = Journal(tmp_path / "j.jsonl")
     assert [r.index for r in j2.for_task("a")] == [0, 1, 2]
-    assert j2.done("a", 2) and not j2.done("a", 3)
+    assert j2.done(("a", 2)) and not j2.done(("a", 3))
 
 
 def test_a_torn_last_line_is_dropped_and_appends_continue_cleanly(tmp_path):
@@ -28,7 +28,7 @@ def test_a_torn_last_line_is_dropped_and_appends_continue_cleanly(tmp_path):
     with open(path, "a") as fh:
         fh.write('{"task": "a", "index": 1, "se')  # what a SIGKILL mid-write leaves
     j2 = Journal(path)
-    assert not j2.done("a", 1)
+    assert not j2.done(("a", 1))
     j2.append(_rec("a", 1))
     j2.close()
     lines = path.read_text().splitlines()

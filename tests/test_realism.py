@@ -1,20 +1,22 @@
-"""Realism profiles (harness/realism.py): the physical suite's 10 Hz control over 30 Hz
-sensing, latency from the hand-over, and seeded sensor noise, all in the adapter base."""
+"""Realism profiles (harness/kernel/realism.py): the physical suite's 10 Hz control over
+30 Hz sensing, latency from the hand-over, and seeded sensor noise, all in the simulator
+contract's template (harness/kernel/sim.py) and the tactile model."""
 
 import numpy as np
 import pytest
 
-from adapters import ADAPTERS
-from adapters.checks import BLOCK_HALF, GRASP_DOWN, block_scene
-from harness.geometry import Pose
-from harness.realism import RealismProfile, load_realism, profile_names
-from harness.registry import UnknownName
+from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene
+from harness.kernel.geometry import Pose
+from harness.kernel.realism import RealismProfile
+from harness.kernel.registry import UnknownName
+from harness.kernel.types import GRIPPER_MAX
+from harness.runtime.protocol import load_realism, realism_names
+from harness.runtime.simulator import make_sim
 from harness.tactile.sensor import reference_image
-from harness.types import GRIPPER_MAX
 
 
 def make(**profile):
-    return ADAPTERS.get("pybullet")(RealismProfile(**profile).adapter_config(20.0, {}))
+    return make_sim("pybullet", realism=RealismProfile(**profile))
 
 
 def start(sim):
@@ -32,7 +34,7 @@ def rise(sim, steps=1):
 
 def test_an_action_is_spread_over_the_sensing_ticks_and_moves_as_much():
     fast = make(control_hz=10, sensing_hz=30)
-    ideal = ADAPTERS.get("pybullet")()
+    ideal = make_sim("pybullet")
     try:
         z0f, z0i = start(fast)[2], start(ideal)[2]
         assert fast.config.control_hz == 30 and fast.config.actuation.ticks_per_action == 3
@@ -96,7 +98,7 @@ def test_sensor_noise_shows_on_frames_without_contact_too():
             rise(sim)
         rn, rc = noisy.tactile_reading()["left"], clean.tactile_reading()["left"]
         assert not rn.patches and not rc.patches
-        np.testing.assert_array_equal(rc.rgb, reference_image(clean.config.tactile))
+        np.testing.assert_array_equal(rc.rgb, reference_image(clean.sensor.cfg))
         assert np.abs(rn.rgb.astype(int) - rc.rgb.astype(int)).mean() > 0.5
         assert np.abs(rc.marker_motion_mm).max() == 0.0
         assert 0.0 < np.abs(rn.marker_motion_mm).max() < 0.5
@@ -106,7 +108,7 @@ def test_sensor_noise_shows_on_frames_without_contact_too():
 
 
 def test_profiles_load_and_bad_values_name_themselves():
-    assert {"nominal", "physical"} <= set(profile_names())
+    assert {"nominal", "physical"} <= set(realism_names())
     physical = RealismProfile.from_dict(load_realism("physical"))
     assert (physical.control_hz, physical.sensing_hz) == (10, 30) and physical.latency_s > 0
     with pytest.raises(UnknownName, match="mars.*nominal, physical"):

@@ -29,7 +29,7 @@ def _episodes(path: Path) -> list[dict]:
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "run", *ARGS,
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *ARGS,
                              f"output_dir={out}", "run_name=killed"], cwd=tmp_path, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     journal = out / "killed" / "journal.jsonl"

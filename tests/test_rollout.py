@@ -1,21 +1,28 @@
-"""The rollout loop: clipping, safety stops, errors as counted failures."""
+"""The rollout loop: clipping, safety stops, errors as counted failures, the injected base,
+and what a method may see."""
 
 import numpy as np
 import pytest
 
-from adapters.pybullet.adapter import PyBulletAdapter
-from harness.rollout import RolloutConfig, clip_action, run_episode
+from harness.runtime.bases import BasePolicy, ScriptedReference
+from harness.runtime.method import Method
+from harness.runtime.rollout import RolloutConfig, clip_action, run_episode
+from harness.runtime.simulator import make_sim
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks.lift_can import LiftCan
-from methods.base import Method
-from methods.reference import FrozenReference, ScriptedExpert
+from methods.expert import ScriptedExpert
+from methods.reference import FrozenReference
 
 
 @pytest.fixture(scope="module")
 def sim():
-    s = PyBulletAdapter()
+    s = make_sim("pybullet")
     yield s
     s.close()
+
+
+def episode(sim, method, seed=1_000_000, base=None):
+    return run_episode(sim, LiftCan(), method, base or ScriptedReference(), seed)
 
 
 def test_clip_action_bounds_each_component():
@@ -37,43 +44,43 @@ class Constant(Method):
         super().__init__()
         self.action = np.asarray(action, dtype=float)
 
-    def act(self, obs, reference_chunk):
-        return np.tile(self.action, (len(reference_chunk), 1))
+    def act(self, obs, base_chunk):
+        return np.tile(self.action, (len(base_chunk), 1))
 
 
 class Raises(Method):
     name = "raises"
 
-    def act(self, obs, reference_chunk):
+    def act(self, obs, base_chunk):
         raise RuntimeError("policy server went away")
 
 
 def test_nan_actions_end_the_episode_as_unsafe(sim):
-    rec = run_episode(sim, LiftCan(), Constant([np.nan] * 7), 1_000_000)
+    rec = episode(sim, Constant([np.nan] * 7), 1_000_000)
     assert rec.stop_reason == "invalid_action" and rec.unsafe and not rec.success
 
 
 def test_an_exception_is_a_counted_failure_not_a_crash(sim):
-    rec = run_episode(sim, LiftCan(), Raises(), 1_000_000)
+    rec = episode(sim, Raises(), 1_000_000)
     assert rec.stop_reason == "error" and not rec.success
     assert "policy server went away" in rec.error
 
 
 def test_oversized_actions_are_clipped_and_counted(sim):
-    rec = run_episode(sim, LiftCan(), Constant([0, 0, 0.5, 0, 0, 0, 0.0]), 1_000_000)
+    rec = episode(sim, Constant([0, 0, 0.5, 0, 0, 0, 0.0]))
     assert rec.clipped_actions > 0
     assert rec.steps >= 1
 
 
 def test_opening_the_gripper_drops_the_can_and_is_unsafe(sim):
-    rec = run_episode(sim, LiftCan(), Constant([0, 0, 0.02, 0, 0, 0, 0.039]), 1_000_000)
+    rec = episode(sim, Constant([0, 0, 0.02, 0, 0, 0, 0.039]))
     assert rec.stop_reason == "dropped" and rec.unsafe
 
 
 def test_episodes_are_pure_functions_of_the_seed(sim):
-    a = run_episode(sim, LiftCan(), FrozenReference(), 1_000_003)
-    run_episode(sim, LiftCan(), ScriptedExpert(), 1_000_004)  # something in between
-    b = run_episode(sim, LiftCan(), FrozenReference(), 1_000_003)
+    a = episode(sim, FrozenReference(), 1_000_003)
+    episode(sim, ScriptedExpert(), 1_000_004)  # something in between
+    b = episode(sim, FrozenReference(), 1_000_003)
     assert (a.success, a.stop_reason, a.steps, a.progress) == (b.success, b.stop_reason,
                                                                b.steps, b.progress)
 
@@ -87,15 +94,61 @@ class TouchRecorder(Method):
         super().__init__()
         self.m: list[np.ndarray] = []
 
-    def act(self, obs, reference_chunk):
+    def act(self, obs, base_chunk):
         self.m.append(obs.tactile.m)
-        return reference_chunk
+        return base_chunk
 
 
 def test_observations_carry_both_pads_tactile_reading(sim):
     method = TouchRecorder()
-    rec = run_episode(sim, LiftCan(), method, seed=1_000_000)
+    rec = episode(sim, method)
     assert rec.error is None and len(method.m) == rec.steps
     m = np.array(method.m)
     both = [M_NAMES.index("left/active"), M_NAMES.index("right/active")]
     assert (m[:, both] > 0).all(axis=1).any()  # the can is felt by both pads
+
+
+class HoldStill(BasePolicy):
+    """A base that never moves: it stands where any other frozen policy would."""
+
+    name = "hold_still"
+
+    def begin_episode(self, info, privileged, chunk_size):
+        self.chunk_size, self.seen = chunk_size, privileged
+
+    def act(self, obs):
+        return np.tile([0, 0, 0, 0, 0, 0, obs.robot.gripper_command], (self.chunk_size, 1))
+
+
+def test_the_rollout_executes_the_base_it_is_given(sim):
+    base = HoldStill()
+    rec = episode(sim, FrozenReference(), base=base)
+    assert rec.stop_reason == "horizon" and rec.steps == LiftCan.horizon and not rec.success
+    assert base.seen is None  # not privileged: not handed the world
+    # the same method on the scripted base lifts and turns the can; standing still does not
+    assert episode(sim, FrozenReference()).progress > rec.progress + 0.2
+
+
+class Spy(Method):
+    """Records what it is given."""
+
+    def __init__(self, privileged: bool) -> None:
+        super().__init__()
+        self.privileged, self.contacts, self.access = privileged, [], "not called"
+
+    def begin_episode(self, info, privileged):
+        self.info, self.access = info, privileged
+
+    def act(self, obs, base_chunk):
+        self.contacts.append(sum(len(v) for v in obs.contacts.values()))
+        return base_chunk
+
+
+def test_raw_contacts_and_the_world_only_for_privileged_methods(sim):
+    blind, seeing = Spy(privileged=False), Spy(privileged=True)
+    a, b = episode(sim, blind), episode(sim, seeing)
+    assert (a.success, a.steps) == (b.success, b.steps)  # same episode, different views
+    assert blind.access is None and not any(blind.contacts)
+    assert seeing.access is not None and seeing.access.task.name == "lift_can"
+    assert any(seeing.contacts)
+    assert blind.info.task == "lift_can" and blind.info.horizon == LiftCan.horizon

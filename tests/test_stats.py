@@ -1,6 +1,6 @@
 import pytest
 
-from harness.types import EpisodeRecord
+from harness.kernel.types import EpisodeRecord
 from results.stats import summarise, wilson_interval
 
 

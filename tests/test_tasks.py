@@ -4,16 +4,17 @@ under its suite's realism profile (the physical suite's tasks under the physical
 import numpy as np
 import pytest
 
-from adapters import ADAPTERS
-from harness.protocol import realism_of_task
-from harness.realism import RealismProfile, load_realism
-from harness.rollout import observe, run_episode
+from harness.kernel.catalog import SIMS
+from harness.runtime.bases import ScriptedReference
+from harness.runtime.protocol import load_realism, realism_of_task
+from harness.runtime.rollout import RolloutConfig, observe, run_episode, start_episode
+from harness.runtime.simulator import make_sim
 from harness.tasks import TASKS
-from harness.tasks.base import task_rng
-from methods.reference import FrozenReference, ScriptedExpert
+from methods.expert import ScriptedExpert
+from methods.reference import FrozenReference
 
 TASK_NAMES = TASKS.names()
-SIM_NAMES = ADAPTERS.names()
+SIM_NAMES = SIMS.names()
 CELLS = [(s, t) for s in SIM_NAMES for t in TASK_NAMES]
 
 # (sim, task) cells that do not reach their targets yet, each with the reason; strict, so a
@@ -22,15 +23,14 @@ KNOWN_GAPS: dict[tuple[str, str], str] = {}
 
 
 @pytest.fixture(scope="module")
-def make_sim():
+def sim_for():
     """One adapter per (simulator, realism profile), shared by the module's tests."""
     made = {}
 
     def get(sim_name: str, task_name: str):
         profile = realism_of_task(task_name)
         if (sim_name, profile) not in made:
-            realism = RealismProfile.from_dict(load_realism(profile))
-            made[(sim_name, profile)] = ADAPTERS.get(sim_name)(realism.adapter_config(20.0, {}))
+            made[(sim_name, profile)] = make_sim(sim_name, realism=load_realism(profile))
         return made[(sim_name, profile)]
 
     yield get
@@ -39,34 +39,35 @@ def make_sim():
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
-def test_expert_solves_a_few_seeds(make_sim, sim_name, task_name, request):
+def test_expert_solves_a_few_seeds(sim_for, sim_name, task_name, request):
     reason = KNOWN_GAPS.get((sim_name, task_name))
     if reason:
         request.applymarker(pytest.mark.xfail(reason=reason, strict=True))
-    sim, task = make_sim(sim_name, task_name), TASKS.get(task_name)()
+    sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
     for seed in (1_000_000, 1_000_001):
-        rec = run_episode(sim, task, ScriptedExpert(), seed)
+        rec = run_episode(sim, task, ScriptedExpert(), ScriptedReference(), seed)
         assert rec.success, f"{task_name} seed {seed}: {rec.stop_reason} {rec.error or ''}"
         assert rec.steps < task.horizon
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
-def test_reference_returns_chunks_and_is_blind_to_contact(make_sim, sim_name, task_name):
-    sim, task = make_sim(sim_name, task_name), TASKS.get(task_name)()
-    ep = task.reset(sim, 1_000_000)
-    ref = task.reference(sim, ep, task_rng(task_name, 1_000_000, "reference"))
-    obs = observe(sim, task, ep)
-    chunk = ref.act(obs)
-    assert chunk.shape == (ref.chunk_size, 7) and np.all(np.isfinite(chunk))
-    # Same proprioception, no contacts at all: a contact-blind policy must not care.
+def test_reference_returns_chunks_and_is_blind_to_contact(sim_for, sim_name, task_name):
+    sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
+    base, cfg = ScriptedReference(), RolloutConfig()
+    ep = start_episode(sim, task, base, 1_000_000, cfg)
+    obs = observe(sim, task, ep, privileged=True)
+    chunk = base.act(obs)
+    assert chunk.shape == (cfg.chunk_size, 7) and np.all(np.isfinite(chunk))
+    # Same proprioception, the raw contacts gone: a contact-blind policy must not care.
     obs.contacts = {"left": [], "right": []}
-    ref2 = task.reference(sim, ep, task_rng(task_name, 1_000_000, "reference"))
-    np.testing.assert_array_equal(ref2.act(obs), chunk)
+    again = ScriptedReference()
+    again.begin_episode(*_info(task, ep, sim), cfg.chunk_size)
+    np.testing.assert_array_equal(again.act(obs), chunk)
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
-def test_judges_are_in_range_at_the_hand_over(make_sim, sim_name, task_name):
-    sim, task = make_sim(sim_name, task_name), TASKS.get(task_name)()
+def test_judges_are_in_range_at_the_hand_over(sim_for, sim_name, task_name):
+    sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
     ep = task.reset(sim, 1_000_005)
     assert not task.success(sim, ep)
     assert task.early_stop(sim, ep) is None
@@ -74,17 +75,24 @@ def test_judges_are_in_range_at_the_hand_over(make_sim, sim_name, task_name):
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
-def test_reference_fails_somewhere_and_succeeds_somewhere(make_sim, sim_name, task_name):
+def test_reference_fails_somewhere_and_succeeds_somewhere(sim_for, sim_name, task_name):
     """The reference must be neither hopeless nor perfect on a handful of seeds
     (the 100-seed figures are in the README; this guards against a collapse)."""
-    sim, task = make_sim(sim_name, task_name), TASKS.get(task_name)()
-    outcomes = [run_episode(sim, task, FrozenReference(), 1_000_000 + i).success
-                for i in range(16)]
+    sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
+    outcomes = [run_episode(sim, task, FrozenReference(), ScriptedReference(),
+                            1_000_000 + i).success for i in range(16)]
     assert any(outcomes) and not all(outcomes), outcomes
 
 
+def _info(task, ep, sim):
+    from harness.runtime.method import Privileged
+    from harness.runtime.rollout import episode_info
+
+    return episode_info(task), Privileged(task, ep, sim)
+
+
 def test_every_task_is_in_a_suite():
-    from harness.protocol import load_suite, suite_names
+    from harness.runtime.protocol import load_suite, suite_names
 
     listed = {t for s in suite_names() for t in load_suite(s).tasks}
     assert listed == set(TASK_NAMES)

@@ -9,7 +9,7 @@ from collections import Counter
 import cv2
 import pytest
 
-from harness.trials import (
+from harness.commands.trials import (
     OperatorVerdict,
     TrialsConfig,
     run_trials,

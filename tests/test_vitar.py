@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from harness.branches import Branch, BranchGroup, Decision
+from harness.runtime.branches import Branch, BranchGroup, Decision
 from methods.vitar import diagnostics
 from methods.vitar.config import ScoreConfig, ViTaRConfig
 from methods.vitar.dictionary import (
@@ -168,9 +168,9 @@ def test_bad_switches_are_refused_with_the_valid_values():
 
 
 def test_every_ablation_is_a_valid_config_and_names_are_checked():
-    from harness.cli import compose
+    from harness.commands.ablations import ABLATIONS, parse
+    from harness.commands.config import compose
     from methods.vitar.method import ViTaR
-    from results.ablations import ABLATIONS, parse
 
     seen = set()
     for name, overrides in ABLATIONS.items():
@@ -180,7 +180,7 @@ def test_every_ablation_is_a_valid_config_and_names_are_checked():
         assert (variant is None) == (name == "full")
         seen.add(variant)
     assert len(seen) == len(ABLATIONS)  # no two ablations are the same run
-    assert parse(["names=[wo_tac]", "episodes=5"]) == (["wo_tac"], ["episodes=5"])
+    assert parse(["names=[wo_tac]", "episodes=5"]) == (["wo_tac"], ["episodes=5"], None)
     with pytest.raises(ValueError, match="unknown ablation"):
         parse(["names=[wo_touch]"])
 

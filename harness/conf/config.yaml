@@ -1,14 +1,18 @@
 # Root config of `harness run`. Every key can be overridden on the command line:
-#   harness run suite=univtac method=reference sim=pybullet protocol=smoke episodes=5
+#   harness run suite=univtac method=vitar sim=pybullet protocol=smoke episodes=5
+# Groups: suite, sim, method and base are built from what is registered (their defaults
+# live in each one's settings dataclass: `harness config method=vitar` prints them);
+# realism, protocol and executor are the YAML files beside this one.
 defaults:
+  - realism: nominal   # the ideal robot; a suite may choose its own (physical -> physical)
+  - suite: univtac
   - sim: pybullet
   - method: reference
+  - base: scripted     # the frozen base every method adapts (the paper's frozen VLA)
   - protocol: full
   - executor: processes
-  - realism: null   # none: the suite's profile (univtac: nominal, physical: physical)
   - _self_
 
-suite: univtac
 tasks: null         # null: the suite's tasks; or a subset, e.g. tasks=[lift_can]
 episodes: null      # null: the protocol's count per task
 seed: 0             # run seed: the method's training seed and the evaluation cohort
@@ -19,7 +23,7 @@ resume: null        # a run name or folder under output_dir to continue
 progress_bar: true
 
 rollout:
-  chunk_size: 8       # H: steps in a reference chunk
+  chunk_size: 8       # H: steps in a base chunk
   open_loop_steps: 1  # steps executed per decision; the paper's num_open_loop_steps
 
 tracking:

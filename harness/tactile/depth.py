@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from harness.scene import Scene, Shape, TactileTexture
+from harness.kernel.scene import Scene, Shape, TactileTexture
+from harness.kernel.types import ContactPatch
 from harness.tactile.config import Grid, TactileConfig
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.raycast import surface_height
-from harness.types import ContactPatch
 
 # Without the body's shape (a mesh, the robot itself): each contact point presses like a
 # sphere of this radius, about a fingertip-sized feature.

@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from harness.kernel.types import ContactPatch
 from harness.tactile.config import Grid, TactileConfig, marker_reference_mm, mm_to_px
 from harness.tactile.shear import Spring
-from harness.types import ContactPatch
 
 
 def _sample(field: np.ndarray, grid: Grid, xy_mm: np.ndarray) -> np.ndarray:

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.geometry import Pose
-from harness.scene import Box, Capsule, Cylinder, Shape, Sphere
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Box, Capsule, Cylinder, Shape, Sphere
 
 RAY_START = -0.02  # m below the gel surface: rays start behind any penetration
 _EPS = 1e-12

@@ -14,7 +14,8 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from harness.scene import Scene
+from harness.kernel.scene import Scene
+from harness.kernel.types import PADS, ContactPatch
 from harness.tactile import descriptors as desc
 from harness.tactile.config import Grid, TactileConfig, marker_reference_mm
 from harness.tactile.depth import (
@@ -27,7 +28,6 @@ from harness.tactile.depth import (
 from harness.tactile.markers import marker_array, marker_motion_mm
 from harness.tactile.shading import shade
 from harness.tactile.shear import Spring, step_springs
-from harness.types import PADS, ContactPatch
 
 
 @dataclass(frozen=True)

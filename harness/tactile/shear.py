@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness.kernel.types import ContactPatch
 from harness.tactile.config import TactileConfig
-from harness.types import ContactPatch
 
 DEFAULT_FRICTION = 0.8  # for a toucher the scene does not describe (the robot itself)
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from harness.kernel.types import PADS
 from harness.tactile.sensor import TactileReading
-from harness.types import PADS
 
 SCALE = 2  # image upscaling, for legible arrows
 ARROW_GAIN = 3.0  # arrows show 3x the marker motion (a 1 px shift would be invisible)

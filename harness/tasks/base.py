@@ -18,10 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from adapters.base import GripperModel, SimAdapter
-from harness.geometry import Pose, apply_delta_rotation, rotation_delta
-from harness.scene import Body, Box, Scene, Shape
-from harness.types import GRIPPER_MAX
+from harness.kernel.geometry import Pose
+from harness.kernel.robot import GripperModel
+from harness.kernel.scene import Body, Box, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import GRIPPER_MAX, PADS
+from harness.policies import ScriptedPolicy, move_towards
 
 # The common finger servo's stiffness: scripts turn a grip force into a finger command.
 GRIP_STIFFNESS = GripperModel().stiffness
@@ -78,13 +80,20 @@ class Task(ABC):
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
         """Dense progress in [0, 1]."""
 
+    @abstractmethod
+    def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
+        """The privileged scripted expert, from the hand-over state (reads the world)."""
+
+    @abstractmethod
+    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator
+                  ) -> ScriptedPolicy:
+        """The contact-blind reference: what a camera-driven policy believes (the true
+        scene through seeded perception error from `rng`), never contact."""
+
     def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        """A reason to end the episode as unsafe, or None. Subclasses extend this."""
-        slip = self.slip(sim, ep)
-        ep.max_slip = max(ep.max_slip, slip)
-        if slip > self.slip_limit:
-            return "slip"
-        return None
+        """A reason to end the episode as unsafe, or None: by default, in-hand slip past
+        the limit, then the held object dropped. Subclasses extend this."""
+        return self.slip_stop(sim, ep) or self.drop_stop(sim, ep)
 
     # -------------------------------------------------------------- lifecycle
     def reset(self, sim: SimAdapter, seed: int) -> Episode:
@@ -100,6 +109,22 @@ class Task(ABC):
                 s.robot.ee_pose.p)
         return ep
 
+    # -------------------------------------------------------------- shared judges
+    def slip_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        """"slip" once the in-hand slip passes the task's limit (its maximum is kept)."""
+        slip = self.slip(sim, ep)
+        ep.max_slip = max(ep.max_slip, slip)
+        if slip > self.slip_limit:
+            return "slip"
+        return None
+
+    def dropped(self, sim: SimAdapter, ep: Episode) -> bool:
+        """The held object has left the hand (no pad touches it). Tasks may add to it."""
+        return not self.touching_a_pad(sim, self.held_object)
+
+    def drop_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        return "dropped" if self.dropped(sim, ep) else None
+
     # -------------------------------------------------------------- shared measures
     def slip(self, sim: SimAdapter, ep: Episode) -> float:
         """In-hand slip (m): how far the object's material point that sat at the grasp
@@ -113,34 +138,41 @@ class Task(ABC):
 
     @staticmethod
     def touching_a_pad(sim: SimAdapter, body: str) -> bool:
-        return any(c.body == body for pad in ("left", "right") for c in sim.contacts(pad))
+        return any(c.body == body for pad in PADS for c in sim.contacts(pad))
 
     @staticmethod
     def touching_both_pads(sim: SimAdapter, body: str) -> bool:
-        return all(any(c.body == body for c in sim.contacts(pad)) for pad in ("left", "right"))
+        return all(any(c.body == body for c in sim.contacts(pad)) for pad in PADS)
 
 
-# ------------------------------------------------------------------ motion primitives
-def move_towards(current: Pose, target: Pose, max_step: float, max_rot: float) -> np.ndarray:
-    """The first 6 numbers of a delta_ee action moving current towards target, with the
-    translation and rotation capped per step (straight line, shortest rotation)."""
-    d = target.p - current.p
-    dist = np.linalg.norm(d)
-    if dist > max_step:
-        d = d * (max_step / dist)
-    r = rotation_delta(current.q, target.q)
-    ang = np.linalg.norm(r)
-    if ang > max_rot:
-        r = r * (max_rot / ang)
-    return np.concatenate([d, r])
+class SetDownTask(Task):
+    """A task that ends with the held object set down on a spot and let go (the scripts
+    let go with harness.policies.SpotRelease). While it is held, the usual slip judge; let
+    go on the spot, it is judged at rest by `success` (and `after_release` may still stop
+    the episode); let go anywhere else, `let_go_away` says how that ended."""
+
+    @abstractmethod
+    def landed_on_spot(self, sim: SimAdapter, ep: Episode) -> bool:
+        """The let-go object lies at the spot (not yet judged at rest)."""
+
+    def after_release(self, sim: SimAdapter, ep: Episode) -> str | None:
+        return None
+
+    def let_go_away(self, sim: SimAdapter, ep: Episode) -> str:
+        return "dropped"
+
+    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
+        if ep.data.get("released"):
+            return self.after_release(sim, ep)
+        if self.touching_a_pad(sim, self.held_object):
+            return self.slip_stop(sim, ep)
+        if self.landed_on_spot(sim, ep):
+            ep.data["released"] = True  # set down at the spot: judged when it is still
+            return None
+        return self.let_go_away(sim, ep)
 
 
-def predict(pose: Pose, action: np.ndarray) -> Pose:
-    """Where the grasp frame would be after an action if the robot tracked it exactly
-    (how scripted policies extrapolate the steps of a chunk)."""
-    return Pose(pose.p + action[:3], apply_delta_rotation(pose.q, action[3:6]))
-
-
+# ------------------------------------------------------------------ pre-phase motion
 def scripted_servo(sim: SimAdapter, target: Pose, gripper: float, max_step: float = 0.02,
                    max_rot: float = 0.15, tol: float = 1e-3, max_steps: int = 60) -> int:
     """Drive the grasp frame to target through the contract (used by pre-phases)."""
@@ -153,5 +185,5 @@ def scripted_servo(sim: SimAdapter, target: Pose, gripper: float, max_step: floa
     return max_steps
 
 
-__all__ = ["Episode", "Task", "TABLE", "GRIP_STIFFNESS", "GRIPPER_MAX", "task_rng",
-           "move_towards", "predict", "scripted_servo"]
+__all__ = ["Episode", "Task", "SetDownTask", "TABLE", "GRIP_STIFFNESS", "GRIPPER_MAX", "task_rng",
+           "scripted_servo"]

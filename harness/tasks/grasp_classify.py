@@ -26,8 +26,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.geometry import Pose
-from harness.scene import Body, Box, Scene, Shape, TactileTexture
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Box, Scene, Shape, TactileTexture
+from harness.tasks import TASKS
 from harness.tasks.base import TABLE, Episode
 from harness.tasks.placing import Placing, Spot
 
@@ -41,6 +42,7 @@ COLOURS = {"rough": (0.8, 0.2, 0.2, 1.0), "smooth": (0.2, 0.3, 0.8, 1.0)}
 DOWN = Rotation.from_euler("x", np.pi)  # grasp frame pointing down, pads closing along y
 
 
+@TASKS.register_class
 class GraspClassify(Placing):
     name = "grasp_classify"
     instruction = "put the rough block on the red pad and the smooth block on the blue pad"

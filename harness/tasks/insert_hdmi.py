@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.tasks import TASKS
 from harness.tasks.insertion import Insertion, InsertionSpec
 
 SPEC = InsertionSpec(
@@ -38,6 +39,7 @@ SPEC = InsertionSpec(
     peg_rgba=(0.15, 0.15, 0.15, 1.0))
 
 
+@TASKS.register_class
 class InsertHDMI(Insertion):
     name = "insert_HDMI"
     instruction = "plug the HDMI cable into the socket"

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.tasks import TASKS
 from harness.tasks.insertion import Insertion, InsertionSpec
 
 INCLINE = np.deg2rad(30.0)
@@ -43,6 +44,7 @@ SPEC = InsertionSpec(
     pre_grasp_gap=0.0005)
 
 
+@TASKS.register_class
 class InsertHole(Insertion):
     name = "insert_hole"
     instruction = "insert the tube into the slanted hole"

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from harness.tasks import TASKS
 from harness.tasks.insertion import Insertion, InsertionSpec
 
 TUBE_RADIUS = 0.010
@@ -37,6 +38,7 @@ SPEC = InsertionSpec(
     approach_height=0.025, target_depth=0.045, success_depth=0.03)
 
 
+@TASKS.register_class
 class InsertTube(Insertion):
     name = "insert_tube"
     instruction = "insert the test tube into the hole"

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose, apply_delta_rotation, rotation_delta, rotation_distance
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Body, Box, Cylinder, Scene, Shape
+from harness.kernel.geometry import Pose, apply_delta_rotation, rotation_delta, rotation_distance
+from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import Observation
+from harness.policies import ScriptedPolicy
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
-from harness.types import Observation
 
 MAX_TURN = 0.05  # rad per action of the scripts: a faster turn flings a long peg in the pads
 
@@ -177,8 +177,9 @@ class InsertionScript(ScriptedPolicy):
         return bool(aligned or -tip[2] > 0.002)
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if gripper_command > self.grip + 1e-4:
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:
+            return grip
         peg, tip = self._tip(ee)
         goal = np.array([0.0, 0.0, min(tip[2], self.spec.approach_height)])
         if self._advancing(ee):
@@ -274,13 +275,6 @@ class Insertion(Task):
         depth, lateral, tilt = self.in_hole(sim, ep)
         return bool(depth > self.spec.success_depth and lateral < self.spec.lateral_tol
                     and tilt < self.spec.tilt_tol and self.slip(sim, ep) < self.slip_limit)
-
-    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        reason = super().early_stop(sim, ep)
-        if reason:
-            return reason
-        touching = self.touching_a_pad(sim, "peg")
-        return None if touching else "dropped"
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
         spec = self.spec

@@ -33,13 +33,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Body, Box, Cylinder, Scene, Shape
-from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards, scripted_servo
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import GRIPPER_MAX, Observation
+from harness.policies import ScriptedPolicy, SpotRelease, move_towards
+from harness.tasks import TASKS
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, SetDownTask, scripted_servo
 from harness.tasks.lift_can import LiftCanScript, upright_target
-from harness.types import GRIPPER_MAX, Observation
 
 RADIUS, BODY_LEN, NECK_R, NECK_LEN = 0.03, 0.12, 0.012, 0.05
 LENGTH = BODY_LEN + NECK_LEN
@@ -48,6 +49,9 @@ LEDGE = 0.14  # height of the ledge at the wall's foot the bottle stands on
 SPOT = np.array([0.5, -0.12, LEDGE])  # where the base should stand
 WALL_Y = SPOT[1] - RADIUS - 0.003  # the wall's face, beyond the spot
 START = (0.5, 0.07)  # where the bottle lies, neck pointing at the wall (-y)
+# The base this close to the spot counts as set down on it: a long bottle hangs less
+# steadily than a placed prism, hence 1 mm more than the placing tasks'.
+RELEASE_TOLERANCE = 0.005
 
 
 def bottle_shapes() -> tuple[Shape, ...]:
@@ -68,20 +72,14 @@ class LiftBottleScript(LiftCanScript):
                  base_in_ee: np.ndarray, **kw) -> None:
         super().__init__(task, ep, sim, **kw)
         self.base_in_ee = base_in_ee
-        self.released = False
-
-    def _at_spot(self, ee: Pose) -> bool:
-        base = ee.apply(self.base_in_ee)
-        return bool(np.linalg.norm(base[:2] - SPOT[:2]) < 0.005 and base[2] - SPOT[2] < 0.005)
+        self.release = SpotRelease(SPOT, RELEASE_TOLERANCE, 0.01)
 
     def _releasing(self, ee: Pose, gripper_command: float) -> bool:
-        # Opening wider than the grip with the base on the spot is the release; once the
-        # real gripper has started it (seen in update), it stays released.
-        return self.released or (gripper_command > self.grip + 0.002 and self._at_spot(ee))
+        return self.release.releasing(ee.apply(self.base_in_ee), gripper_command, self.grip)
 
     def update(self, obs: Observation) -> None:
-        if self._releasing(obs.robot.ee_pose, obs.robot.gripper_command):
-            self.released = True
+        ee = obs.robot.ee_pose
+        if self.release.note(ee.apply(self.base_in_ee), obs.robot.gripper_command, self.grip):
             return
         super().update(obs)
         if self.sim is not None:
@@ -89,10 +87,7 @@ class LiftBottleScript(LiftCanScript):
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if self._releasing(ee, gripper_command):
-            if gripper_command < GRIPPER_MAX - 1e-4:
-                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
-            d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), 0.01, 0.1)
-            return np.concatenate([d, [GRIPPER_MAX]])
+            return self.release.action(ee, gripper_command)
         axis = ee.rotate(self.axis_in_ee)
         if gripper_command > self.grip + 1e-4 or axis[2] < 0.999:
             return super().rule(ee, gripper_command)  # grip, lift, turn upright
@@ -105,14 +100,15 @@ class LiftBottleScript(LiftCanScript):
         else:
             goal = SPOT + [0, 0, 0.0015]
             if base[2] - SPOT[2] < 0.003:  # standing: let go
-                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+                return self.release.let_go(gripper_command)
         upright = upright_target(ee, axis)
         target = Pose(ee.p + (goal - base), upright.q)
         d = move_towards(ee, target, self.lift_speed, self.turn_speed)
         return np.concatenate([d, [self.grip]])
 
 
-class LiftBottle(Task):
+@TASKS.register_class
+class LiftBottle(SetDownTask):
     name = "lift_bottle"
     instruction = "stand the bottle up next to the wall"
     horizon = 140
@@ -161,6 +157,8 @@ class LiftBottle(Task):
         sim.hold(2)
         for _ in range(3):  # close to light contact
             sim.step([0, 0, 0, 0, 0, 0, RADIUS - 0.001])
+        # how far the base has to go, from the hand-over on: progress is measured from here
+        ep.data["start_dist"] = float(np.linalg.norm(self.base_point(sim)[:2] - SPOT[:2]))
 
     # -------------------------------------------------------------- judging
     def base_point(self, sim: SimAdapter) -> np.ndarray:
@@ -178,25 +176,19 @@ class LiftBottle(Task):
         return bool(self.axis(sim)[2] > 0.99 and np.linalg.norm(base[:2] - SPOT[:2]) < 0.02
                     and base[2] - SPOT[2] < 0.01 and still and not self.held(sim))
 
-    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        if ep.data.get("released"):  # set down: it stands, or it has toppled
-            return "toppled" if self.axis(sim)[2] < 0.7 else None
-        if self.held(sim):
-            return super().early_stop(sim, ep)
+    def landed_on_spot(self, sim: SimAdapter, ep: Episode) -> bool:
         base = self.base_point(sim)
-        if np.linalg.norm(base[:2] - SPOT[:2]) < 0.05 and base[2] - SPOT[2] < 0.03:
-            ep.data["released"] = True  # set down at the spot: judged when it is still
-            return None
-        return "dropped"
+        return bool(np.linalg.norm(base[:2] - SPOT[:2]) < 0.05 and base[2] - SPOT[2] < 0.03)
+
+    def after_release(self, sim: SimAdapter, ep: Episode) -> str | None:
+        return "toppled" if self.axis(sim)[2] < 0.7 else None  # it stands, or it toppled
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
         base = self.base_point(sim)
-        start = np.linalg.norm(ep.data.setdefault("start_dist", float(
-            np.linalg.norm(base[:2] - SPOT[:2]))))
-        closer = 1.0 - np.clip(np.linalg.norm(base[:2] - SPOT[:2]) / max(start, 1e-6), 0, 1)
+        closer = 1.0 - np.clip(np.linalg.norm(base[:2] - SPOT[:2])
+                               / max(ep.data["start_dist"], 1e-6), 0, 1)
         upright = np.clip(self.axis(sim)[2], 0.0, 1.0)
         return float(np.clip(0.5 * upright + 0.5 * closer * upright, 0.0, 0.999))
-
 
     # -------------------------------------------------------------- policies
     def _neck_in_ee(self, ee: Pose, axis_world: np.ndarray) -> np.ndarray:

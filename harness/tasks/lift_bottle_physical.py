@@ -26,12 +26,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Body, Cylinder, Scene, Shape
-from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
-from harness.types import Observation
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Cylinder, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import Observation
+from harness.policies import ScriptedPolicy, move_towards
+from harness.tasks import TASKS
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
 
 RADIUS, HEIGHT, FRICTION = 0.03, 0.14, 0.6
 BOTTLE_X = 0.5
@@ -73,13 +74,15 @@ class LiftHoldScript(ScriptedPolicy):
         self.last_slip = slip
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if abs(gripper_command - self.grip) > 1e-4:
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        grip = self.settle_grip(gripper_command, self.grip, loosen=True)
+        if grip is not None:  # close to the grip, then hold it (also against a residual)
+            return grip
         target = Pose([ee.p[0], ee.p[1], self.top], self.hold_q)
         d = move_towards(ee, target, 0.01, 0.1)
         return np.concatenate([d, [self.grip]])
 
 
+@TASKS.register_class
 class LiftBottlePhysical(Task):
     name = "lift_bottle_physical"
     instruction = "pick up the bottle and hold it"
@@ -123,7 +126,7 @@ class LiftBottlePhysical(Task):
                 sim.gripper_command < RADIUS - 0.001:  # the grasp is made: slip counts now
             s = sim.state()
             ep.grasp_point_in_object = s.bodies["bottle"].pose.inv().apply(s.robot.ee_pose.p)
-        reason = super().early_stop(sim, ep)
+        reason = self.slip_stop(sim, ep)
         if reason:
             return reason
         slip = self.slip(sim, ep)
@@ -131,9 +134,11 @@ class LiftBottlePhysical(Task):
         ep.data["last_slip"] = slip
         top = self._base_height(sim) > LIFT - 0.01 and held and slip < 0.015
         ep.data["steady_steps"] = ep.data.get("steady_steps", 0) + 1 if top and steady else 0
-        if self._base_height(sim) > 0.03 and not self.touching_a_pad(sim, "bottle"):
-            return "dropped"
-        return None
+        return self.drop_stop(sim, ep)
+
+    def dropped(self, sim: SimAdapter, ep: Episode) -> bool:
+        """Out of the pads once lifted (before the grasp it stands on the table)."""
+        return self._base_height(sim) > 0.03 and super().dropped(sim, ep)
 
     def success(self, sim: SimAdapter, ep: Episode) -> bool:
         return ep.data.get("steady_steps", 0) >= HOLD_STEPS

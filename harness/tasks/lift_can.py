@@ -26,13 +26,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Body as SceneBody
-from harness.scene import Cylinder, Scene, Shape
-from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards, scripted_servo
-from harness.types import GRIPPER_MAX, Observation
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body as SceneBody
+from harness.kernel.scene import Cylinder, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import GRIPPER_MAX, Observation
+from harness.policies import ScriptedPolicy, move_towards
+from harness.tasks import TASKS
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, scripted_servo
 
 CAN_LENGTH = 0.11
 CAN_MASS = 0.35  # kg, a full 330 ml can
@@ -92,8 +93,9 @@ class LiftCanScript(ScriptedPolicy):
             self.grip = max(0.0, self.grip - 0.0005)
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if gripper_command > self.grip + 1e-4:
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:
+            return grip
         lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
         axis = ee.rotate(self.axis_in_ee)
         target = upright_target(Pose(lift_to, ee.q), axis)
@@ -103,6 +105,7 @@ class LiftCanScript(ScriptedPolicy):
         return np.concatenate([d, [self.grip]])
 
 
+@TASKS.register_class
 class LiftCan(Task):
     name = "lift_can"
     instruction = "lift the can and stand it upright"
@@ -154,15 +157,10 @@ class LiftCan(Task):
         return bool(upright and lifted and self.touching_both_pads(sim, "can")
                     and self.slip(sim, ep) < self.slip_limit)
 
-    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        reason = super().early_stop(sim, ep)
-        if reason:
-            return reason
-        touching = self.touching_a_pad(sim, "can")
+    def dropped(self, sim: SimAdapter, ep: Episode) -> bool:
+        """Out of the pads with the hand 3 cm above the can (not just opened around it)."""
         ee_up = sim.state().robot.ee_pose.p[2] - sim.state().bodies["can"].pose.p[2]
-        if not touching and ee_up > 0.03:
-            return "dropped"
-        return None
+        return super().dropped(sim, ep) and ee_up > 0.03
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
         lift = np.clip(self._height(sim, ep) / 0.06, 0.0, 1.0)

@@ -14,11 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.tasks.base import GRIP_STIFFNESS, Episode, Task, move_towards
-from harness.types import GRIPPER_MAX, Observation
+from harness.kernel.geometry import Pose
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import GRIPPER_MAX, Observation
+from harness.policies import ScriptedPolicy, SpotRelease, move_towards
+from harness.tasks.base import GRIP_STIFFNESS, Episode, SetDownTask
+
+RELEASE_TOLERANCE = 0.004  # m: the base this close to the spot counts as set down on it
 
 
 @dataclass(frozen=True)
@@ -45,39 +47,31 @@ class PlaceScript(ScriptedPolicy):
         self.task, self.ep, self.sim, self.spot, self.speed = task, ep, sim, spot, speed
         self.grip = grip
         self.base_in_ee = base_in_ee  # the object's base centre in the grasp frame
-        self.released = False
+        self.release = SpotRelease(spot.base, RELEASE_TOLERANCE, speed)
         # The grasp's orientation is held all the way: a turn of the hand put in by another
         # policy (a residual) is turned back, not carried to the spot.
         self.hold_q = task.grasp_pose(ep.params).q
 
-    def _at_spot(self, ee: Pose) -> bool:
-        base = ee.apply(self.base_in_ee)
-        return bool(np.linalg.norm(base[:2] - self.spot.base[:2]) < 0.004
-                    and base[2] - self.spot.base[2] < 0.004)
-
     def _releasing(self, ee: Pose, gripper_command: float) -> bool:
         # The script tightens from the pre-phase's grip and holds its own; it opens only
-        # with the object set down on the spot. A wider command anywhere else (another
-        # policy's residual on the gripper) is not a release: the grip is restored. Once
-        # the real gripper has begun to open on the spot (seen in update), it stays open.
-        wider = gripper_command > max(self.grip, self.ep.data["grip"]) + 0.002
-        return self.released or (wider and self._at_spot(ee))
+        # with the object set down on the spot (SpotRelease).
+        grip = max(self.grip, self.ep.data["grip"])
+        return self.release.releasing(ee.apply(self.base_in_ee), gripper_command, grip)
 
     def update(self, obs: Observation) -> None:
-        if self._releasing(obs.robot.ee_pose, obs.robot.gripper_command):
-            self.released = True
-        elif self.sim is not None:
-            self.base_in_ee = obs.robot.ee_pose.inv().apply(
-                self.task.object_base(self.sim, self.ep))
+        ee = obs.robot.ee_pose
+        grip = max(self.grip, self.ep.data["grip"])
+        if self.release.note(ee.apply(self.base_in_ee), obs.robot.gripper_command, grip):
+            return
+        if self.sim is not None:
+            self.base_in_ee = ee.inv().apply(self.task.object_base(self.sim, self.ep))
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if self._releasing(ee, gripper_command):  # open fully, then back straight up
-            if gripper_command < GRIPPER_MAX - 1e-4:
-                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
-            d = move_towards(ee, Pose(ee.p + [0, 0, 0.03], ee.q), self.speed, 0.1)
-            return np.concatenate([d, [GRIPPER_MAX]])
-        if gripper_command > self.grip + 1e-4:  # tighten to the script's grip first
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+            return self.release.action(ee, gripper_command)
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:  # tighten to the script's grip first
+            return grip
         base = ee.apply(self.base_in_ee)
         off = np.linalg.norm(base[:2] - self.spot.base[:2])
         if off > 0.01:
@@ -91,13 +85,13 @@ class PlaceScript(ScriptedPolicy):
         else:
             goal = self.spot.base  # centred: set it down and let go
             if base[2] - goal[2] < 0.0015:
-                return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, GRIPPER_MAX)])
+                return self.release.let_go(gripper_command)
         target = Pose(ee.p + (goal - base), self.hold_q)
         d = move_towards(ee, target, self.speed, 0.1)
         return np.concatenate([d, [self.grip]])
 
 
-class Placing(Task):
+class Placing(SetDownTask):
     """Base of the placing tasks: subclasses give the scene, the spot, the grasp and the
     object's base; success is the object resting at the spot, upright, released."""
 
@@ -173,17 +167,13 @@ class Placing(Task):
                     and abs(off[2]) < self.height_tolerance and tilt < self.tilt_tolerance
                     and speed < 0.02 and not self.touching_pads(sim))
 
-    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        if ep.data.get("released"):
-            return None
-        if self.touching_pads(sim):
-            return super().early_stop(sim, ep)
-        # Not held any more: fine if it was let go near the spot; set down somewhere else
-        # if the policy opened the gripper; a drop if it fell out of a closed grip.
+    def landed_on_spot(self, sim: SimAdapter, ep: Episode) -> bool:
         off, _ = self.placed(sim, ep)
-        if np.linalg.norm(off[:2]) < 0.05 and abs(off[2]) < 0.03:
-            ep.data["released"] = True
-            return None
+        return bool(np.linalg.norm(off[:2]) < 0.05 and abs(off[2]) < 0.03)
+
+    def let_go_away(self, sim: SimAdapter, ep: Episode) -> str:
+        # set down somewhere else if the policy opened the gripper; a drop if it fell out
+        # of a closed grip
         return "misplaced" if sim.gripper_command > ep.data["grip"] + 0.002 else "dropped"
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:

@@ -50,12 +50,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
-from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
-from harness.types import GRIPPER_MAX, Observation
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import GRIPPER_MAX, Observation
+from harness.policies import ScriptedPolicy, move_towards
+from harness.tasks import TASKS
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
 
 # Lock (slot frame: origin on the keyhole's axis at the top of the face plate, z up, x
 # towards the notch). All in metres.
@@ -209,8 +210,9 @@ class KeyScript(ScriptedPolicy):
         self.aligned = abs(err) < 0.4 * CLEARANCE or q_pull > BIT_ENTERS + 0.0005
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if gripper_command > self.grip + 1e-4:
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:
+            return grip
         yaw_err = wrap(self.goal_yaw - hand_yaw(ee))
         p = self.hold_p.copy()
         p[2] = ee.p[2]
@@ -223,6 +225,7 @@ class KeyScript(ScriptedPolicy):
         return np.concatenate([d, [self.grip]])
 
 
+@TASKS.register_class
 class PullOutKey(Task):
     name = "pull_out_key"
     instruction = "turn the key and pull it out of the lock"
@@ -315,13 +318,6 @@ class PullOutKey(Task):
                     and lock_tilt < np.deg2rad(15.0)
                     and self.touching_both_pads(sim, "lock/key")
                     and self.slip(sim, ep) < self.slip_limit)
-
-    def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        reason = super().early_stop(sim, ep)
-        if reason:
-            return reason
-        touching = self.touching_a_pad(sim, "lock/key")
-        return None if touching else "dropped"
 
     def progress(self, sim: SimAdapter, ep: Episode) -> float:
         q_turn, q_pull = self.key_joints(sim)

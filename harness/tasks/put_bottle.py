@@ -25,8 +25,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.geometry import Pose
-from harness.scene import Body, Box, Cylinder, Scene, Shape
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
+from harness.tasks import TASKS
 from harness.tasks.base import TABLE, Episode
 from harness.tasks.placing import Placing, Spot
 
@@ -56,6 +57,7 @@ def shelf_shapes() -> tuple[Shape, ...]:
     )
 
 
+@TASKS.register_class
 class PutBottle(Placing):
     name = "put_bottle"
     instruction = "put the bottle into the shelf"

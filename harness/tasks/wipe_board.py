@@ -27,12 +27,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.base import SimAdapter
-from harness.geometry import Pose
-from harness.policies import ScriptedPolicy, approach_gripper
-from harness.scene import Body, Box, Scene, Shape
-from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, move_towards
-from harness.types import Observation
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Box, Scene, Shape
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import Observation
+from harness.policies import ScriptedPolicy, move_towards
+from harness.tasks import TASKS
+from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
 
 ERASER = (0.015, 0.03, 0.015)  # half extents: across the pads (x), along the sweep (y), z
 GRASP_BELOW_TOP = 0.01
@@ -82,8 +83,9 @@ class WipeScript(ScriptedPolicy):
             self.bottom_in_ee = float(ee.p[2] - surface - self.task.gap(self.sim, self.ep))
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        if gripper_command > self.grip + 1e-4:
-            return np.array([0, 0, 0, 0, 0, 0, approach_gripper(gripper_command, self.grip)])
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:
+            return grip
         # Hold the eraser flat on the (believed) board: the hand turned by the board's tilt.
         q = (Rotation.from_euler("x", self.board["tilt"]) * DOWN).as_quat()
         z = board_height(self.board, ee.p[0], ee.p[1]) - self.press + self.bottom_in_ee
@@ -97,6 +99,7 @@ class WipeScript(ScriptedPolicy):
         return np.concatenate([d, [self.grip]])
 
 
+@TASKS.register_class
 class WipeBoard(Task):
     name = "wipe_board"
     instruction = "wipe the board with the eraser"
@@ -156,15 +159,13 @@ class WipeBoard(Task):
         return k if 0 <= k < BINS else None
 
     def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
-        reason = super().early_stop(sim, ep)
+        reason = self.slip_stop(sim, ep)
         if reason:
             return reason
-        k = self._bin(sim)
+        k = self._bin(sim)  # the path is marked wiped before a drop ends the episode
         if k is not None and self.gap(sim, ep) < 0.001:
             ep.data["wiped"][k] = True
-        if not self.touching_a_pad(sim, "eraser"):
-            return "dropped"
-        return None
+        return self.drop_stop(sim, ep)
 
     def wiped_fraction(self, ep: Episode) -> float:
         return float(np.mean(ep.data["wiped"]))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.rollout import RolloutConfig
+from harness.runtime.rollout import RolloutConfig
 
 COORDINATES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
 

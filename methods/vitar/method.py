@@ -17,13 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from harness import executors
-from harness.branches import BranchGroupSpec, ReferenceChunksSpec, load_groups, save_groups
-from harness.protocol import train_seed
-from harness.rollout import RolloutConfig
-from harness.types import Observation
-from harness.worker import WorkerSpec
-from methods.base import Method, TrainContext
+from harness.kernel.types import Observation
+from harness.runtime.branches import GroupSpec, load_groups, save_groups
+from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.protocol import train_seed
+from harness.runtime.rollout import RolloutConfig
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import (
@@ -33,6 +31,7 @@ from methods.vitar.dictionary import (
     structured_dictionary,
 )
 from methods.vitar.features import state_vector
+from methods.vitar.jobs import BaseChunksJob, BranchGroupJob
 from methods.vitar.policy import TaskPolicy
 from methods.vitar.targets import BASE
 from methods.vitar.train import evidence, task_data, train_egm, train_ram
@@ -74,6 +73,8 @@ def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
 class ViTaR(Method):
     name = "vitar"
     trains = True
+    smoke_settings = {"training_episodes": 2, "branches": {"groups": 3, "held_out_groups": 1},
+                      "train": {"epochs": 5}}
 
     def __init__(self, model_dir: str | None = None, **config: Any) -> None:
         super().__init__(**config)
@@ -82,8 +83,8 @@ class ViTaR(Method):
         self._policies: dict[str, TaskPolicy] = {}
         self.report: dict[str, Any] = {}
 
-    @staticmethod
-    def variant_of(config: dict[str, Any]) -> str | None:
+    @classmethod
+    def variant_of(cls, config: dict[str, Any]) -> str | None:
         """A name for the settings that differ from the paper's defaults (the `variant`
         tag when the user gives none), e.g. 'ram=two_stage,use_z=False'."""
         ours = ViTaRConfig.from_dict({k: v for k, v in config.items() if k != "model_dir"})
@@ -92,15 +93,12 @@ class ViTaR(Method):
 
     # ================================================================== learning
     def learn(self, ctx: TrainContext) -> dict[str, Any]:
-        rollout = RolloutConfig(**ctx.rollout)
-        bounds = safety_bounds(rollout)
-        spec = WorkerSpec(sim=ctx.sim, control_hz=ctx.control_hz, engine=ctx.engine,
-                          method="reference", rollout=ctx.rollout, realism=ctx.realism)
+        bounds = safety_bounds(RolloutConfig(**ctx.rollout))
         timing = {"collection_s": 0.0, "training_s": 0.0}
         for task in ctx.tasks:
             t0 = time.perf_counter()
-            residuals, names = self._dictionary(task, ctx, spec, bounds)
-            groups = self._groups(task, ctx, spec, residuals, names)
+            residuals, names = self._dictionary(task, ctx, bounds)
+            groups = self._groups(task, ctx, residuals, names)
             timing["collection_s"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             self.report[task] = self._train_task(task, ctx, groups, residuals, names, bounds)
@@ -109,25 +107,22 @@ class ViTaR(Method):
         ctx.log_metrics({f"time/{k}": v for k, v in timing.items()}, None)
         return {"model_dir": str(ctx.work_dir)}
 
-    def _dictionary(self, task: str, ctx: TrainContext, spec: WorkerSpec, bounds: np.ndarray
+    def _dictionary(self, task: str, ctx: TrainContext, bounds: np.ndarray
                     ) -> tuple[np.ndarray, list[str]]:
         size, fraction = self.cfg.branches.residuals_per_group, self.cfg.residual_fraction
         if self.cfg.option_set == "random":
             return random_dictionary(size, fraction, bounds, seed=ctx.seed)
-        jobs = [ReferenceChunksSpec(task, train_seed(ctx.seed, i))
+        jobs = [BaseChunksJob(task, train_seed(ctx.seed, i))
                 for i in range(self.cfg.training_episodes)]
         # results arrive in any order: sort by seed so the sums are bit-identical
-        runs = sorted(executors.run(ctx.executor, spec, jobs, ctx.workers),
-                      key=lambda r: r["seed"])
+        runs = sorted(ctx.run(jobs), key=lambda r: r["seed"])
         motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
         return structured_dictionary(motions, size, fraction, bounds)
 
-    def _groups(self, task: str, ctx: TrainContext, spec: WorkerSpec, residuals: np.ndarray,
-                names: list[str]):
+    def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]):
         b = self.cfg.branches
         n = b.groups + b.held_out_groups
-        key = json.dumps({"sim": ctx.sim, "engine": ctx.engine, "hz": ctx.control_hz,
-                          "rollout": ctx.rollout, "task": task, "seed": ctx.seed, "n": n,
+        key = json.dumps({**ctx.identity(), "task": task, "n": n,
                           "residuals": np.round(residuals, 12).tolist(),
                           "branches": [b.intervention_chunks, b.continuation_chunks,
                                        b.max_chunks]}, sort_keys=True)
@@ -136,14 +131,13 @@ class ViTaR(Method):
             groups, _ = load_groups(path)
             ctx.log_artifact(path, "branch_groups")
             return groups
-        jobs = [BranchGroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
-                                tuple(map(tuple, residuals)), b.intervention_chunks,
-                                b.continuation_chunks, b.max_chunks)
+        jobs = [BranchGroupJob(GroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
+                                         tuple(map(tuple, residuals)), b.intervention_chunks,
+                                         b.continuation_chunks, b.max_chunks))
                 for g in range(n)]
-        groups = sorted(executors.run(ctx.executor, spec, jobs, ctx.workers),
-                        key=lambda g: g.index)
+        groups = sorted(ctx.run(jobs), key=lambda g: g.index)
         save_groups(groups, path, {"key": json.loads(key), "names": names,
-                                   "seeds": [j.seed for j in jobs]})
+                                   "seeds": [j.spec.seed for j in jobs]})
         ctx.log_artifact(path, "branch_groups")
         return groups
 
@@ -187,23 +181,23 @@ class ViTaR(Method):
             self._policies[task] = TaskPolicy.load(self.model_dir / f"{task}.pt")
         return self._policies[task]
 
-    def begin_episode(self, task, ep, sim) -> None:
-        self._task, self._horizon = task.name, task.horizon
+    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
+        self._task, self._horizon = info.task, info.horizon
         self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
 
-    def act(self, obs: Observation, reference_chunk: np.ndarray) -> np.ndarray:
+    def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
-            return reference_chunk + self._delta
+            return base_chunk + self._delta
         policy = self._policy(self._task)
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
-                         self._last_residual, reference_chunk, obs.robot.gripper_command,
+                         self._last_residual, base_chunk, obs.robot.gripper_command,
                          policy.bounds, self.cfg.use_m)
         choice, _ = policy.choose(x)
         self._last_residual = choice != BASE
         if choice == BASE:
-            return reference_chunk
+            return base_chunk
         alpha = policy.gain(x, choice, lambda: obs.tactile.z)
         self._delta = alpha * policy.residuals[choice - 1]
-        self._pending = self.cfg.branches.intervention_chunks * len(reference_chunk) - 1
-        return reference_chunk + self._delta
+        self._pending = self.cfg.branches.intervention_chunks * len(base_chunk) - 1
+        return base_chunk + self._delta

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.branches import Branch, BranchGroup
+from harness.runtime.branches import Branch, BranchGroup
 from methods.vitar.config import ScoreConfig
 
 BASE = 0

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from harness.branches import BranchGroup
+from harness.runtime.branches import BranchGroup
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.features import candidate_vectors, state_vector
 from methods.vitar.models import EGM, Scale, Selector

@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adapters.checks import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block, restore_error
-from harness.geometry import Pose, rotation_distance
+from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block, restore_error
+from harness.kernel.geometry import Pose, rotation_distance
 from harness.tasks import TASKS
-from harness.types import GRIPPER_MAX
+from harness.kernel.types import GRIPPER_MAX
 
 # Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
 RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4, "robosuite": 1e-9}
@@ -164,8 +164,8 @@ def test_tangential_forces_hold_up_a_lifted_object(adapter):
 def test_articulated_joint_limits_and_friction(adapter):
     """A lever on a revolute joint: without friction gravity swings it to its limit; with
     enough joint friction it stays where it was built."""
-    from harness.scene import Articulation, Link, Scene, Shape
-    from harness.scene import Box as B
+    from harness.kernel.scene import Articulation, Link, Scene, Shape
+    from harness.kernel.scene import Box as B
     from harness.tasks.base import TABLE
 
     def lever(friction: float) -> Scene:
@@ -190,7 +190,7 @@ def test_articulated_joint_limits_and_friction(adapter):
 
 def test_mesh_bodies_collide(adapter, tmp_path):
     """A mesh the project writes itself (an 8-vertex box) rests on the table."""
-    from harness.scene import Body, Mesh, Scene, Shape
+    from harness.kernel.scene import Body, Mesh, Scene, Shape
     from harness.tasks.base import TABLE
 
     h = 0.02

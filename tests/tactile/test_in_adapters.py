@@ -1,18 +1,20 @@
 """The tactile model wired into every adapter: readings on both pads, mirrored pads,
 restore, and the same press-and-drag giving the same descriptors in every simulator
-within the tolerances of harness/tactile/checks.py."""
+within the tolerances of harness/checks/tactile.py."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from adapters import ADAPTERS
-from adapters.checks import grasp_block
-from harness.tactile import checks
+from harness.checks import tactile as checks
+from harness.checks.adapter import grasp_block
+from harness.checks.probe import press_and_drag
+from harness.commands.config import UsageError, compose
+from harness.kernel.catalog import SIMS
+from harness.kernel.types import PADS
+from harness.runtime.simulator import make_sim
 from harness.tactile.descriptors import M_NAMES, Z_NAMES
-from harness.tactile.probe import press_and_drag
-from harness.types import PADS
 
 # m after restoring a mid-drag snapshot and replaying 4 steps, per adapter: PhysX's restore
 # is not bit-exact (seen: 1.3e-3 mm, a hundredth of a pixel).
@@ -22,7 +24,7 @@ RESTORE_TOLERANCE_MM = {"pybullet": 1e-9, "maniskill": 5e-3, "robosuite": 1e-9}
 def test_a_grasp_gives_images_markers_and_descriptors_on_both_pads(adapter):
     grasp_block(adapter)
     r = adapter.tactile_reading()
-    cfg = adapter.config.tactile
+    cfg = adapter.sensor.cfg
     for pad in PADS:
         assert [p.body for p in r[pad].patches] == ["block"]
         assert r[pad].rgb.shape == (cfg.height, cfg.width, 3) and r[pad].rgb.dtype == np.uint8
@@ -79,8 +81,8 @@ def test_slip_shows_before_the_can_is_lost(adapter):
 
 def test_the_same_press_and_drag_agrees_across_simulators():
     features = {}
-    for name in ADAPTERS.names():
-        sim = ADAPTERS.get(name)()
+    for name in SIMS.names():
+        sim = make_sim(name)
         try:
             features[name] = checks.probe_features(press_and_drag(sim))
         finally:
@@ -93,7 +95,7 @@ def test_the_same_press_and_drag_agrees_across_simulators():
 
 
 def test_texture_is_detectable_on_held_out_presses():
-    sim = ADAPTERS.get("pybullet")()
+    sim = make_sim("pybullet")
     try:
         x, y = checks.texture_presses(sim, 40)
     finally:
@@ -101,9 +103,14 @@ def test_texture_is_detectable_on_held_out_presses():
     assert checks.held_out_accuracy(x, y, n_train=24) >= 0.9
 
 
-@pytest.mark.parametrize("bad", ["sims=[nope]", "presses=2", "colour=red"])
-def test_the_tactile_command_refuses_bad_settings(bad):
-    from harness.tactile.report import TactileReportConfig
+@pytest.mark.parametrize("bad,needle", [
+    ("sims=[nope]", "unknown sim 'nope'; valid: maniskill, pybullet, robosuite"),
+    ("presses=2", "presses must be an integer >= 4, got 2"),
+    ("colour=red", "unknown tactile setting 'colour'; valid: "),
+    ("presses=many", "presses"),
+])
+def test_the_tactile_command_refuses_bad_settings(bad, needle):
+    from harness.commands.tactile import TactileReportConfig
 
-    with pytest.raises(ValueError, match="nope|presses|colour"):
-        TactileReportConfig.from_overrides([bad])
+    with pytest.raises(UsageError, match=needle.replace("[", r"\[")):
+        TactileReportConfig(**compose([bad], "tactile", "tactile", groups=())).validate()

@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.geometry import Pose
-from harness.scene import Body, Cylinder, Scene, Shape, Sphere, TactileTexture
-from harness.tactile.checks import held_out_accuracy
+from harness.kernel.geometry import Pose
+from harness.kernel.scene import Body, Cylinder, Scene, Shape, Sphere, TactileTexture
+from harness.checks.tactile import held_out_accuracy
 from harness.tactile.config import TactileConfig, marker_reference_mm
 from harness.tactile.descriptors import M_NAMES, Z_NAMES
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.sensor import TactileSensor
-from harness.types import ContactPatch
+from harness.kernel.types import ContactPatch
 
 MU = 0.8
 SCENE = Scene(bodies=(

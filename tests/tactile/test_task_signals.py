@@ -8,36 +8,36 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adapters import ADAPTERS
-from harness.realism import RealismProfile, load_realism
-from harness.rollout import Progress as Counters
-from harness.rollout import RolloutConfig, execute, observe
-from harness.tactile.checks import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
+from harness.checks.tactile import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
+from harness.kernel.types import PADS
+from harness.runtime.bases import ScriptedReference
+from harness.runtime.protocol import load_realism
+from harness.runtime.rollout import Progress as Counters
+from harness.runtime.rollout import RolloutConfig, execute, observe, start_episode
+from harness.runtime.simulator import make_sim
 from harness.tasks import TASKS
-from harness.tasks.base import task_rng
-from harness.types import PADS
 
 
 @pytest.fixture(scope="module")
 def sim():
-    s = ADAPTERS.get("pybullet")()
+    s = make_sim("pybullet")
     yield s
     s.close()
 
 
 def shear(sim) -> float:
     r = sim.tactile_reading()
-    active = sim.config.tactile.active_marker_mm
+    active = sim.sensor.cfg.active_marker_mm
     return max(coherent_shift_mm(r[p].marker_motion_mm, active) for p in PADS)
 
 
 def reference_trace(sim, task, seed, probe):
     """Run the frozen reference and call probe(sim, ep) after every action."""
-    ep = task.reset(sim, seed)
-    ref = task.reference(sim, ep, task_rng(task.name, seed, "reference"))
     cfg, counters, out = RolloutConfig(), Counters(), []
+    base = ScriptedReference()
+    ep = start_episode(sim, task, base, seed, cfg)
     for _ in range(task.horizon):
-        stop = execute(sim, task, ep, ref.act(observe(sim, task, ep))[0], cfg, counters)
+        stop = execute(sim, task, ep, base.act(observe(sim, task, ep))[0], cfg, counters)
         out.append(probe(sim, ep))
         if stop:
             return out, stop
@@ -62,8 +62,7 @@ def test_grasp_classify_texture_is_in_z_and_nowhere_the_camera_sees(sim):
 
 
 def test_lift_bottle_shear_comes_before_the_bottle_is_lost():
-    physical = RealismProfile.from_dict(load_realism("physical"))
-    sim = ADAPTERS.get("pybullet")(physical.adapter_config(20.0, {}))
+    sim = make_sim("pybullet", realism=load_realism("physical"))
     task = TASKS.get("lift_bottle_physical")()
     leads = []
     try:

@@ -1,0 +1,136 @@
+"""The `harness` command.
+
+    harness run [KEY=VALUE ...]   run a suite (suite=univtac method=vitar sim=pybullet
+                                  base=scripted protocol=smoke episodes=5 executor=serial ...)
+    harness list                  what can be named: suites, tasks, methods, bases, sims, ...
+    harness config [KEY=VALUE]    print the resolved run config without running anything
+    harness ui [KEY=VALUE ...]    open the MLflow UI on the store a run would use (port=5000)
+    harness parity [KEY=VALUE]    expert and reference in every simulator, same seeds
+                                  (sims=[...] tasks=[...] episodes=N workers=N publish=...)
+    harness tactile [KEY=VALUE]   the tactile model's checks and picture strip per simulator
+                                  (sims=[...] presses=N slip_seeds=N publish=...)
+    harness ablations [KEY=VALUE] ViTaR's ablations, each a tracked run, and their table
+                                  (names=[full,wo_tac,...] plus any `run` override)
+    harness trials [KEY=VALUE]    the physical protocol: methods interleaved trial by trial
+                                  (suite=physical methods=[reference,expert] sim=pybullet
+                                  trials=20 verdict=simulator|operator resume=<session>)
+    harness gallery [KEY=VALUE]   head-camera start and expert success, every task and sim
+                                  (sims=[...] tasks=[...] output=docs/task_gallery.png)
+
+Every command's arguments are Hydra overrides of its config. Any bad value exits with
+status 2 and a message naming it and what is valid, before anything is written.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from pathlib import Path
+
+from harness.commands.config import UsageError, compose, explicit_keys, group_options
+
+# The report commands: module, and its entry point taking the composed config as a dict.
+REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
+           "trials": "harness.commands.trials", "gallery": "harness.commands.gallery"}
+RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
+                     "tracking.uri"}
+
+
+def cmd_run(overrides: list[str]) -> int:
+    from harness.commands.plan import ConfigError
+    from harness.commands.run import run
+
+    cfg = compose(overrides)
+    if cfg.get("resume"):
+        fixed = sorted(explicit_keys(overrides) - RESUME_MAY_CHANGE)
+        if fixed:
+            raise ConfigError(f"resume continues a run with its saved config; these cannot "
+                              f"change: {', '.join(fixed)} (may change: "
+                              f"{', '.join(sorted(RESUME_MAY_CHANGE - {'resume'}))})")
+    run(cfg)
+    return 0
+
+
+def cmd_list(_: list[str]) -> int:
+    from harness.runtime.executors import EXECUTORS
+    from harness.tasks import TASKS
+
+    print("suites:    " + ", ".join(group_options("suite")))
+    print("tasks:     " + ", ".join(TASKS.names()))
+    print("methods:   " + ", ".join(group_options("method")))
+    print("bases:     " + ", ".join(group_options("base")))
+    print("sims:      " + ", ".join(group_options("sim")))
+    print("protocols: " + ", ".join(group_options("protocol")))
+    print("realism:   " + ", ".join(group_options("realism")))
+    print("executors: " + ", ".join(EXECUTORS))
+    return 0
+
+
+def cmd_config(overrides: list[str]) -> int:
+    import yaml
+
+    print(yaml.safe_dump(compose(overrides), sort_keys=False), end="")
+    return 0
+
+
+def cmd_ui(overrides: list[str]) -> int:
+    from harness.runtime.tracking import resolve_tracking_uri
+
+    port = "5000"
+    rest = []
+    for ov in overrides:
+        if ov.startswith("port="):
+            port = ov.split("=", 1)[1]
+        else:
+            rest.append(ov)
+    cfg = compose(rest)
+    uri = resolve_tracking_uri(cfg["tracking"].get("uri"), Path(cfg["output_dir"]))
+    print(f"MLflow UI for {uri} on http://127.0.0.1:{port}")
+    os.execvp(sys.executable, [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri,
+                               "--host", "127.0.0.1", "--port", port])
+    return 0  # not reached
+
+
+def cmd_report(name: str, overrides: list[str]) -> int:
+    """A report command: its config composed and validated before anything runs."""
+    module = importlib.import_module(REPORTS[name])
+    module.main(compose(overrides, config_name=name, what=name, groups=()))
+    return 0
+
+
+def cmd_ablations(overrides: list[str]) -> int:
+    from harness.commands.ablations import run_ablations
+
+    run_ablations(overrides)
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "list": cmd_list, "config": cmd_config, "ui": cmd_ui,
+            "ablations": cmd_ablations,
+            **{name: (lambda ov, n=name: cmd_report(n, ov)) for name in REPORTS}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(__doc__)
+        return 0 if argv else 2
+    command, overrides = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"harness: unknown command {command!r}; valid: {', '.join(COMMANDS)}",
+              file=sys.stderr)
+        return 2
+    from harness.commands.plan import ConfigError
+
+    try:
+        return COMMANDS[command](overrides)
+    except (UsageError, ConfigError) as exc:
+        print(f"harness: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""`harness gallery`: every task in every simulator, as the head camera sees it at the
+hand-over and at the expert's success, in one picture (docs/task_gallery.png by default).
+
+Rows are tasks; each simulator has two columns, start and success. Each cell is one real
+episode: the first evaluation seed, the task's suite realism profile, the scripted expert
+run to its stop; a cell whose expert did not succeed says so in its label.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from harness.commands.config import UsageError, check_names, store_command_config
+from harness.kernel.catalog import SIMS
+from harness.runtime.bases import ScriptedReference
+from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
+from harness.runtime.rollout import run_episode
+from harness.runtime.simulator import make_sim
+from harness.tasks import TASKS
+from methods.expert import ScriptedExpert
+
+LABEL = 18  # px of caption above each image
+
+
+@dataclass
+class GalleryConfig:
+    sims: list[str] = field(default_factory=SIMS.names)
+    tasks: list[str] = field(default_factory=TASKS.names)
+    output: str = "docs/task_gallery.png"
+    width: int = 240
+    height: int = 180
+    seed: int = 0
+
+    def validate(self) -> None:
+        check_names(SIMS, self.sims)
+        check_names(TASKS, self.tasks)
+        for key in ("width", "height"):
+            if getattr(self, key) < 32:
+                raise UsageError(f"{key} must be an integer >= 32, got {getattr(self, key)!r}")
+
+
+store_command_config("gallery", GalleryConfig)
+
+
+def main(raw: dict) -> Path:
+    cfg = GalleryConfig(**raw)
+    cfg.validate()
+    return make_gallery(cfg)
+
+
+def _captioned(img: np.ndarray, text: str) -> np.ndarray:
+    head = np.full((LABEL, img.shape[1], 3), 255, np.uint8)
+    cv2.putText(head, text, (3, LABEL - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1,
+                cv2.LINE_AA)
+    return np.vstack([head, img])
+
+
+def task_cells(sim_name: str, tasks: list[str], cfg: GalleryConfig) -> dict[str, tuple]:
+    """(start image, end image, expert succeeded) per task, in one simulator."""
+    cells = {}
+    sims: dict[str, object] = {}
+    try:
+        for task_name in tasks:
+            profile = realism_of_task(task_name)
+            if profile not in sims:
+                sims[profile] = make_sim(sim_name, realism=load_realism(profile))
+            sim = sims[profile]
+            task, seed = TASKS.get(task_name)(), eval_seed(cfg.seed, 0)
+            task.reset(sim, seed)
+            start = sim.render("head", cfg.width, cfg.height)
+            rec = run_episode(sim, task, ScriptedExpert(), ScriptedReference(), seed)
+            cells[task_name] = (start, sim.render("head", cfg.width, cfg.height), rec.success)
+    finally:
+        for sim in sims.values():
+            sim.close()
+    return cells
+
+
+def make_gallery(cfg: GalleryConfig, echo=print) -> Path:
+    per_sim = {s: task_cells(s, cfg.tasks, cfg) for s in cfg.sims}
+    rows = []
+    for t in cfg.tasks:
+        row = []
+        for s in cfg.sims:
+            start, end, ok = per_sim[s][t]
+            row.append(_captioned(start, f"{t} | {s} | start"))
+            row.append(_captioned(end, f"{s} | expert {'success' if ok else 'FAILED'}"))
+        rows.append(np.hstack(row))
+    picture = np.vstack(rows)
+    out = Path(cfg.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(out), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {out}")
+    echo(f"gallery: {out} ({len(cfg.tasks)} tasks x {len(cfg.sims)} simulators)")
+    return out

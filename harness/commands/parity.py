@@ -1,0 +1,155 @@
+"""`harness parity`: is a result an artefact of one physics engine?
+
+For every task and simulator, the expert and the reference run on the same evaluation
+seeds; the report gives success per cell, each adapter's restore error (mid-grasp, max
+pose error after 20 replayed steps) and its speed (raw adapter vs through the harness),
+prints the table, writes parity.json and logs both to MLflow (experiment `parity`).
+
+    harness parity                                   # every sim and task, 100 episodes
+    harness parity sims=[pybullet,maniskill] episodes=20 tasks=[lift_can]
+    harness parity publish=docs/results/parity.md    # ... and the table, stamped, there
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from harness.checks.adapter import raw_steps_per_second, restore_error
+from harness.commands.config import UsageError, check_names, store_command_config
+from harness.commands.publish import publish
+from harness.kernel.catalog import SIMS
+from harness.runtime import executors
+from harness.runtime.jobs import EpisodeJob
+from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
+from harness.runtime.simulator import make_sim
+from harness.runtime.tracking import Tracker
+from harness.runtime.worker import WorkerSpec
+from harness.tasks import TASKS
+from results.stats import wilson_interval
+
+METHODS = ("expert", "reference")
+PARITY_NOTES = """Every task in every simulator, the privileged expert and the frozen
+contact-blind reference on the same evaluation starts (seeds 1,000,000 on), each task under
+its suite's realism profile. Targets: expert >= 90%, reference 10-60%. Stop reasons:
+`slip` (in-hand slip past the task's limit), `dropped`, `toppled`, `misplaced` (let go away
+from the goal), `press` (gel press over 8 mm), `horizon` (out of actions). Restore error:
+max pose-vector error after restoring a mid-grasp snapshot and replaying 20 steps."""
+
+
+@dataclass
+class ParityConfig:
+    sims: list[str] = field(default_factory=SIMS.names)
+    tasks: list[str] = field(default_factory=TASKS.names)
+    episodes: int = 100
+    seed: int = 0
+    workers: int | None = None
+    output_dir: str = "runs"
+    tracking_uri: str | None = None
+    publish: str | None = None  # a Markdown file to write the stamped table to
+
+    def validate(self) -> None:
+        check_names(SIMS, self.sims)
+        check_names(TASKS, self.tasks)
+        if self.episodes < 1:
+            raise UsageError(f"episodes must be a positive integer, got {self.episodes!r}")
+        if self.workers is not None and self.workers < 1:
+            raise UsageError(f"workers must be a positive integer or null, got {self.workers!r}")
+
+
+store_command_config("parity", ParityConfig)
+
+
+def main(raw: dict) -> Path:
+    cfg = ParityConfig(**raw)
+    cfg.validate()
+    return run_parity(cfg)
+
+
+def measure_adapter(sim_name: str) -> dict[str, float]:
+    sim = make_sim(sim_name)
+    try:
+        return {"restore_error": restore_error(sim), "raw_steps_per_s": raw_steps_per_second(sim)}
+    finally:
+        sim.close()
+
+
+def run_parity(cfg: ParityConfig, echo=print) -> Path:
+    # Each task runs under its suite's realism profile (the physical suite's under the
+    # physical one), one batch of episodes per profile.
+    profiles: dict[str, list[str]] = {}
+    for t in cfg.tasks:
+        profiles.setdefault(realism_of_task(t), []).append(t)
+    cells: list[dict] = []
+    adapters: dict[str, dict[str, float]] = {}
+    for sim in cfg.sims:
+        adapters[sim] = measure_adapter(sim)
+        for profile, tasks in profiles.items():
+            specs = [EpisodeJob(t, i, eval_seed(cfg.seed, i)) for t in tasks
+                     for i in range(cfg.episodes)]
+            for method in METHODS:
+                spec = WorkerSpec(sim=sim, method=method, realism=load_realism(profile))
+                records = list(executors.run("processes", spec, specs, cfg.workers))
+                for task in tasks:
+                    cells.append(_cell(sim, task, method, profile,
+                                       [r for r in records if r.task == task]))
+    report = {"config": asdict(cfg), "adapters": adapters, "cells": cells}
+    out_dir = Path(cfg.output_dir) / f"parity__{datetime.now(timezone.utc):%Y%m%dT%H%M%S}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "parity.json").write_text(json.dumps(report, indent=2))
+    table = format_parity(report)
+    (out_dir / "parity.md").write_text(table + "\n")
+    _log(cfg, report, out_dir)
+    echo(table)
+    echo(f"parity report: {out_dir / 'parity.json'}")
+    if cfg.publish:
+        title = "Parity: expert and reference in every simulator"
+        echo(f"published: {publish(cfg.publish, title, table, PARITY_NOTES)}")
+    return out_dir / "parity.json"
+
+
+def _cell(sim: str, task: str, method: str, profile: str, recs: list) -> dict:
+    k, n = sum(r.success for r in recs), len(recs)
+    lo, hi = wilson_interval(k, n)
+    stops = Counter(r.stop_reason for r in recs if not r.success)
+    return {"sim": sim, "task": task, "method": method, "realism": profile, "successes": k,
+            "episodes": n, "ci_low": lo, "ci_high": hi,
+            "errors": sum(r.error is not None for r in recs),
+            "failures": dict(stops.most_common()),
+            "steps_per_s": sum(r.steps for r in recs) / max(1e-9, sum(r.seconds for r in recs))}
+
+
+def format_parity(report: dict) -> str:
+    cells = {(c["sim"], c["task"], c["method"]): c for c in report["cells"]}
+    cfg = report["config"]
+    rows = ["| task | sim | profile | expert | reference | reference failures | restore error "
+            "| raw steps/s | harness steps/s |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for task in cfg["tasks"]:
+        for sim in cfg["sims"]:
+            e, r = cells[(sim, task, "expert")], cells[(sim, task, "reference")]
+            a = report["adapters"][sim]
+            fails = ", ".join(f"{k} {v}" for k, v in r.get("failures", {}).items()) or "-"
+            rows.append(f"| {task} | {sim} | {r.get('realism', 'nominal')} | "
+                        f"{e['successes']}/{e['episodes']} | "
+                        f"{r['successes']}/{r['episodes']} | {fails} | "
+                        f"{a['restore_error']:.1e} | "
+                        f"{a['raw_steps_per_s']:.0f} | {r['steps_per_s']:.0f} |")
+    return "\n".join(rows)
+
+
+def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
+    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, "parity",
+                                         out_dir.name, asdict(cfg))
+    metrics = {}
+    for c in report["cells"]:
+        metrics[f"parity/{c['sim']}/{c['task']}/{c['method']}_success_rate"] = (
+            c["successes"] / c["episodes"])
+    for sim, a in report["adapters"].items():
+        metrics[f"parity/{sim}/restore_error"] = a["restore_error"]
+        metrics[f"parity/{sim}/raw_steps_per_s"] = a["raw_steps_per_s"]
+    tracker.client.log_artifact(run_id, str(out_dir / "parity.md"))
+    tracker.finish_parent(run_id, metrics, out_dir / "parity.json")

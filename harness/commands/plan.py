@@ -1,0 +1,96 @@
+"""From a composed run config to a validated plan: every name checked against its registry,
+every number against its range, the method's, the base's and the realism profile's settings
+built once (cheap: nothing is loaded or trained), so a bad value stops the run before
+anything is written."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from harness.kernel.catalog import METHODS, SIMS
+from harness.kernel.realism import RealismProfile
+from harness.kernel.registry import UnknownName
+from harness.runtime import executors
+from harness.runtime.bases import BASES
+from harness.runtime.protocol import Suite
+from harness.runtime.rollout import RolloutConfig
+from harness.runtime.worker import WorkerSpec
+from harness.tasks import TASKS
+
+
+class ConfigError(ValueError):
+    """A bad value in the run's configuration (exit code 2, nothing written)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    suite: Suite
+    tasks: tuple[str, ...]
+    episodes: int
+    worker: WorkerSpec
+    executor: str
+    workers: int | None
+
+
+def settings_of(node: dict[str, Any]) -> dict[str, Any]:
+    """A group node's settings: everything but its name."""
+    return {k: v for k, v in node.items() if k != "name"}
+
+
+def _build(kind: str, registry, node: dict[str, Any]) -> None:
+    try:
+        registry.get(node["name"])(**settings_of(node))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{kind} {node['name']}: {exc}") from exc
+
+
+def plan_run(cfg: dict[str, Any]) -> Plan:
+    """Validate everything a run needs; raise ConfigError naming the bad value."""
+    try:
+        suite = Suite.from_dict(cfg["suite"])
+        SIMS.check(cfg["sim"]["name"])
+        METHODS.check(cfg["method"]["name"])
+        BASES.check(cfg["base"]["name"])
+        tasks = tuple(cfg["tasks"]) if cfg.get("tasks") else suite.tasks
+        for t in tasks:
+            TASKS.check(t)
+            if t not in suite.tasks:
+                raise UnknownName(f"task of suite {suite.name!r}", t, list(suite.tasks))
+        if cfg["executor"]["name"] not in executors.EXECUTORS:
+            raise UnknownName("executor", cfg["executor"]["name"], list(executors.EXECUTORS))
+    except UnknownName as exc:
+        raise ConfigError(str(exc)) from exc
+    episodes = cfg.get("episodes")
+    if episodes is None:
+        episodes = cfg["protocol"].get("episodes") or suite.episodes_per_task
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise ConfigError(f"episodes must be a positive integer, got {episodes!r}")
+    seed = cfg.get("seed")
+    if not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    workers = cfg["executor"].get("workers")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")
+    try:
+        RolloutConfig(**cfg["rollout"])
+        realism = asdict(RealismProfile.from_dict(cfg["realism"]))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+    _build("method", METHODS, cfg["method"])
+    _build("base", BASES, cfg["base"])
+    worker = WorkerSpec(sim=cfg["sim"]["name"], control_hz=float(cfg["sim"]["control_hz"]),
+                        engine=dict(cfg["sim"].get("engine") or {}),
+                        method=cfg["method"]["name"], method_config=settings_of(cfg["method"]),
+                        base=cfg["base"]["name"], base_config=settings_of(cfg["base"]),
+                        rollout=dict(cfg["rollout"]), realism=realism)
+    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers)
+
+
+def name_variant(cfg: dict[str, Any]) -> None:
+    """An ablation run without a variant name gets one from its non-default settings, so no
+    ablation is ever logged as `default`."""
+    if cfg.get("variant", "default") != "default":
+        return
+    cfg["variant"] = METHODS.get(cfg["method"]["name"]).variant_of(
+        settings_of(cfg["method"])) or "default"

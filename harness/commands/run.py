@@ -1,0 +1,255 @@
+"""`harness run`: main -> all tasks -> one task -> one rollout.
+
+    validate the config (nothing is written before it passes)
+    -> run folder + run.json (config, MLflow ids) -> parent MLflow run
+    -> episodes through an executor, each journaled the moment it finishes
+    -> a child MLflow run per task as soon as its episodes are all in
+    -> summary.json (+ a printed table), parent run finished.
+
+A killed run resumes from its journal (`resume=<run name>`): finished episodes are never
+re-run or duplicated, so the final numbers equal an uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, replace
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from harness.commands.plan import ConfigError, Plan, name_variant, plan_run
+from harness.kernel.catalog import METHODS
+from harness.kernel.types import EpisodeRecord
+from harness.runtime import executors
+from harness.runtime.jobs import EpisodeJob
+from harness.runtime.journal import Journal
+from harness.runtime.method import TrainContext
+from harness.runtime.protocol import eval_seed
+from harness.runtime.tracking import Tracker, resolve_tracking_uri
+from results.stats import matched_start, summarise
+from results.tables import format_run_table
+
+
+def default_run_name(cfg: dict[str, Any]) -> str:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    return (f"{cfg['suite']['name']}__{cfg['method']['name']}__{cfg['variant']}__"
+            f"{cfg['sim']['name']}__{cfg['seed']}__{stamp}")
+
+
+class RunState:
+    """run.json: the resolved config and the MLflow ids, rewritten atomically."""
+
+    def __init__(self, path: Path, data: dict[str, Any]) -> None:
+        self.path, self.data = path, data
+
+    @staticmethod
+    def create(path: Path, cfg: dict[str, Any], run_name: str) -> "RunState":
+        if path.exists():
+            raise ConfigError(f"run {run_name!r} already exists at {path.parent}; "
+                              f"continue it with resume={run_name}")
+        state = RunState(path, {"run_name": run_name, "config": cfg, "status": "running",
+                                "parent_run_id": None, "children": {}})
+        state.save()
+        return state
+
+    @staticmethod
+    def load(path: Path) -> "RunState":
+        return RunState(path, json.loads(path.read_text()))
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(self.data, indent=2, sort_keys=True))
+        os.replace(tmp, self.path)
+
+
+def resolve_resume(output_dir: Path, resume: str) -> Path:
+    candidates = [Path(resume), output_dir / resume]
+    for c in candidates:
+        if (c / "run.json").is_file():
+            return c
+    known = sorted(p.parent.name for p in output_dir.glob("*/run.json"))
+    raise ConfigError(f"resume={resume!r}: no run.json there; runs under {output_dir}: "
+                      f"{', '.join(known) or 'none'}")
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="ep", disable=None if enabled else True,
+                dynamic_ncols=True, file=sys.stderr)
+
+
+def run(cfg: dict[str, Any], echo=print) -> Path:
+    """Run (or resume) a suite; return the path of summary.json."""
+    output_dir = Path(cfg["output_dir"])
+    if cfg.get("resume"):
+        run_dir = resolve_resume(output_dir, str(cfg["resume"]))
+        state = RunState.load(run_dir / "run.json")
+        saved = state.data["config"]
+        saved["executor"] = cfg["executor"]  # how to run may change; what to run may not
+        saved["progress_bar"] = cfg.get("progress_bar", True)
+        cfg = saved
+        plan = plan_run(cfg)
+    else:
+        plan = plan_run(cfg)
+        name_variant(cfg)
+        name = cfg.get("run_name") or default_run_name(cfg)
+        run_dir = output_dir / name
+        state = RunState.create(run_dir / "run.json", cfg, name)
+    run_name = state.data["run_name"]
+
+    tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), output_dir), output_dir)
+    exp_id = tracker.experiment(plan.suite.name)
+    tags = {"suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
+            "base": plan.worker.base, "variant": str(cfg["variant"]), "seed": str(cfg["seed"]),
+            "protocol": cfg["protocol"]["name"],
+            "realism": plan.worker.realism.get("name", "nominal")}
+    if not state.data["parent_run_id"]:
+        state.data["parent_run_id"] = tracker.start_parent(exp_id, run_name, cfg, tags)
+        state.save()
+    parent = state.data["parent_run_id"]
+
+    timing: dict[str, float] = {}
+    if METHODS.get(plan.worker.method).trains:
+        plan, timing = train_method(plan, cfg, run_dir, output_dir, tracker, parent, echo)
+
+    journal = Journal(run_dir / "journal.jsonl")
+    wanted = [EpisodeJob(t, i, eval_seed(cfg["seed"], i))
+              for t in plan.tasks for i in range(plan.episodes)]
+    todo = [e for e in wanted if not journal.done((e.task, e.index))]
+    if len(todo) < len(wanted):
+        echo(f"resuming {run_name}: {len(wanted) - len(todo)} of {len(wanted)} episodes "
+             f"already journaled")
+
+    def log_finished_tasks() -> None:
+        for t in plan.tasks:
+            recs = journal.for_task(t)
+            if len(recs) == plan.episodes and t not in state.data["children"]:
+                stats = summarise(recs)
+                state.data["children"][t] = tracker.log_task(exp_id, parent, run_name, t,
+                                                             stats, recs, tags, cfg)
+                state.save()
+
+    t0 = time.perf_counter()
+    bar = _progress(len(wanted), len(wanted) - len(todo), cfg.get("progress_bar", True))
+    try:
+        log_finished_tasks()
+        for rec in executors.run(plan.executor, plan.worker, todo, plan.workers):
+            journal.append(rec)
+            bar.update(1)
+            if rec.error:
+                bar.write(f"episode {rec.task}#{rec.index} raised: {rec.error.splitlines()[0]}")
+            log_finished_tasks()
+    except KeyboardInterrupt:
+        bar.close()
+        journal.close()
+        echo(f"interrupted: {len(journal.records)} episodes are journaled; continue with\n"
+             f"  harness run resume={run_name} output_dir={output_dir}")
+        raise
+    bar.close()
+    wall = time.perf_counter() - t0
+    journal.close()
+
+    summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
+    if timing:  # a learned method: its wall time split, and the paired reference cohort
+        timing["evaluation_s"] = wall
+        t_ref = time.perf_counter()
+        summary["matched"] = compare_with_reference(plan, wanted, journal,
+                                                    output_dir / "datasets", echo)
+        timing["matched_reference_s"] = time.perf_counter() - t_ref
+        summary["timing"] = timing
+    summary_path = run_dir / "summary.json"
+    summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
+    parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
+                      for t, s in summary["tasks"].items()}
+    parent_metrics["eval/mean_success_rate"] = summary["mean_success_rate"]
+    parent_metrics["eval/unsafe_rate"] = summary["unsafe_rate"]
+    parent_metrics["eval/num_errors"] = summary["num_errors"]
+    for t, paired in summary.get("matched", {}).items():
+        parent_metrics.update({f"eval/{t}/{k}": v for k, v in paired.items() if v is not None})
+    parent_metrics.update({f"time/{k}": v for k, v in summary.get("timing", {}).items()})
+    tracker.finish_parent(parent, parent_metrics, summary_path)
+    state.data["status"] = "finished"
+    state.save()
+    echo(format_run_table(summary))
+    echo(f"summary: {summary_path}")
+    return summary_path
+
+
+def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
+                 parent: str, echo) -> tuple[Plan, dict[str, float]]:
+    """Train a learning method on training seeds before the protocol; the models it makes
+    go to every evaluation worker through its config. A resumed run reuses them."""
+    done = run_dir / "train" / "report.json"
+    if done.exists():
+        report = json.loads(done.read_text())
+        echo(f"reusing the trained {plan.worker.method} in {done.parent}")
+    else:
+        method = METHODS.get(plan.worker.method)(**plan.worker.method_config)
+        rollouts = replace(plan.worker, method=None, method_config={})  # base and sim only
+        ctx = TrainContext(
+            sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
+            rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
+            work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
+            run=lambda jobs: executors.run(plan.executor, rollouts, jobs, plan.workers),
+            base=plan.worker.base, realism=plan.worker.realism,
+            log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
+            log_curve=lambda name, values: tracker.log_curve(parent, name, values),
+            log_artifact=lambda p, where=None: tracker.log_path(parent, p, where))
+        echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
+        updates = method.learn(ctx)
+        report = {"updates": updates, "report": getattr(method, "report", {})}
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(json.dumps(report, indent=2, default=float))
+        tracker.client.log_artifact(parent, str(done))
+    config = {**plan.worker.method_config, **report["updates"]}
+    timing = dict(report["report"].get("timing", {}))
+    return replace(plan, worker=replace(plan.worker, method_config=config)), timing
+
+
+def compare_with_reference(plan: Plan, wanted: list[EpisodeJob], journal: Journal,
+                           cache_dir: Path, echo) -> dict[str, dict]:
+    """The frozen base alone (`method=reference`) on the very same starts: paired success
+    difference, Rec, Pres. Its episodes are cached by (simulator settings, base, starts):
+    ablations share them."""
+    spec = replace(plan.worker, method="reference", method_config={})
+    key = hashlib.sha1(json.dumps([asdict(spec), [asdict(e) for e in wanted]],
+                                  sort_keys=True).encode()).hexdigest()[:12]
+    path = cache_dir / f"reference_episodes_{key}.json"
+    if path.exists():
+        ref = [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
+    else:
+        echo("running the frozen reference on the same starts (matched-start comparison)")
+        ref = list(executors.run(plan.executor, spec, wanted, plan.workers))
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps([r.to_dict() for r in ref]))
+    return {t: matched_start(journal.for_task(t), [r for r in ref if r.task == t])
+            for t in plan.tasks}
+
+
+def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri: str,
+                  wall_seconds: float) -> dict:
+    tasks = {}
+    for t in plan.tasks:
+        stats = summarise(journal.for_task(t))
+        stats["mlflow_run_id"] = state.data["children"].get(t)
+        tasks[t] = stats
+    n = sum(s["episodes"] for s in tasks.values())
+    return {
+        "run_name": state.data["run_name"],
+        "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
+        "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
+        "episodes_per_task": plan.episodes,
+        "tasks": tasks,
+        "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),
+        "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n if n else 0.0,
+        "num_errors": sum(s["num_errors"] for s in tasks.values()),
+        "mlflow": {"tracking_uri": uri, "parent_run_id": state.data["parent_run_id"]},
+        "wall_seconds_this_session": wall_seconds,
+    }

@@ -1,2 +1,0 @@
-# The privileged scripted expert: checks that every task is solvable; makes demonstrations.
-name: expert

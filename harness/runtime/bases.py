@@ -1,0 +1,76 @@
+"""Frozen base policies: what every method adapts, injected into the rollout (`base=`).
+
+The paper's base is a frozen OpenVLA-OFT: it sees the cameras, proprioception and the
+instruction, and emits a chunk of H delta_ee actions. No 7B model runs on this CPU, so the
+default base, `scripted`, is each task's contact-blind reference script (harness.tasks),
+whose imperfect perception is simulated from the scene through seeded error. Another base
+(a remote VLA server, a learned policy) is a class here with the same three calls, and a
+line in BASES.
+
+A base sees the observation a real robot gives (no raw contacts). Only a base that declares
+itself `privileged` is handed the world at the start of an episode, to simulate its
+perception; it must not read contacts or the simulator afterwards.
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from harness.kernel.registry import Registry
+from harness.kernel.types import Observation
+from harness.runtime.method import EpisodeInfo, Privileged
+from harness.tasks.base import task_rng
+
+
+class BasePolicy(ABC):
+    name: str = "abstract"
+    privileged: bool = False
+
+    def __init__(self, **config: Any) -> None:
+        self.config = config
+
+    @abstractmethod
+    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None,
+                      chunk_size: int) -> None:
+        """A new episode at its hand-over; chunks of `chunk_size` actions from now on."""
+
+    @abstractmethod
+    def act(self, obs: Observation) -> np.ndarray:
+        """The (chunk_size, 7) chunk for this observation."""
+
+    def fork(self, memo: dict[int, Any] | None = None) -> "BasePolicy":
+        """An independent copy in the same state (restored-state branches continue the
+        base from a decision point, once per branch). `memo` is a deepcopy memo shared with
+        the episode record copied alongside, so what they share stays shared."""
+        return copy.deepcopy(self, memo)
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release what it holds (a connection, a model)."""
+
+
+class ScriptedReference(BasePolicy):
+    """The task's contact-blind reference script (Task.reference), with its perception
+    error drawn from the episode seed's own "reference" stream."""
+
+    name = "scripted"
+    privileged = True  # its beliefs are simulated from the scene at the hand-over
+
+    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None,
+                      chunk_size: int) -> None:
+        if privileged is None:
+            raise ValueError("the scripted base simulates its perception from the scene; "
+                             "it needs the episode's world")
+        task, ep = privileged.task, privileged.episode
+        self._script = task.reference(privileged.sim, ep, task_rng(task.name, ep.seed,
+                                                                   "reference"))
+        self._script.chunk_size = chunk_size
+
+    def act(self, obs: Observation) -> np.ndarray:
+        return np.asarray(self._script.act(obs), dtype=float)
+
+
+BASES = Registry("base", {"scripted": "harness.runtime.bases:ScriptedReference"})

@@ -1,0 +1,198 @@
+"""Restored-state branch groups: the outcome evidence EGM and RAM learn from.
+
+A group starts from a rollout of the frozen base on a *training* seed: at a decision point
+(a step where both pads touch, drawn from a seeded stream) the full state is saved - the
+engine, the gel's springs, the task's episode record and the base policy's own state. For
+every choice (the base, then each residual) the state is restored and checked, the choice
+is applied to every action of one chunk (residual d added to the base's action), then the
+base continues for up to 30 chunks, the branch capped at 70 chunks and at the task's
+horizon. Each branch records outcome, progress, safety, marker-based contact retention and
+the restoration check. Groups are plain data: saved, logged and reused without re-collection.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import PADS
+from harness.runtime.bases import BasePolicy
+from harness.runtime.rollout import Progress, RolloutConfig, execute, observe, start_episode
+from harness.tactile.descriptors import M_NAMES
+from harness.tasks.base import Task, task_rng
+
+ACTIVE = [M_NAMES.index(f"{pad}/active") for pad in PADS]
+
+
+@dataclass(frozen=True)
+class GroupSpec:
+    """One restored-state group to collect."""
+
+    task: str
+    index: int
+    seed: int  # a training seed
+    residuals: tuple[tuple[float, ...], ...]  # (K, 7) deltas d(u)
+    intervention_chunks: int = 1
+    continuation_chunks: int = 30
+    max_chunks: int = 70
+
+
+@dataclass
+class Decision:
+    """What a method may see at the decision point (decision-time observations only)."""
+
+    step: int  # policy steps since the hand-over
+    horizon: int
+    m: list[float]
+    z: list[float]
+    proprio: list[float]
+    reference_chunk: list[list[float]]
+    gripper_command: float
+
+
+@dataclass
+class Branch:
+    choice: int  # 0 = base, k = residual k - 1
+    success: bool
+    progress: float
+    unsafe: bool
+    stop_reason: str
+    steps: int
+    retention: float  # fraction of branch steps with markers active on both pads
+    restore_error: float
+    contact_match: bool
+
+
+@dataclass
+class BranchGroup:
+    task: str
+    index: int
+    seed: int
+    decision: Decision
+    branches: list[Branch] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "BranchGroup":
+        return BranchGroup(d["task"], d["index"], d["seed"], Decision(**d["decision"]),
+                           [Branch(**b) for b in d["branches"]])
+
+
+def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
+    return tuple(tuple(sorted({c.body for c in sim.contacts(pad)})) for pad in PADS)
+
+
+def follow_base(sim: SimAdapter, task: Task, ep, base: BasePolicy, cfg: RolloutConfig,
+                limit: int, before_step: Callable[[int, np.ndarray], None] | None = None
+                ) -> Progress:
+    """Execute the base's first action per decision until `limit` steps or a stop;
+    before_step(step, chunk) sees each decision before its action runs."""
+    progress, stop = Progress(), None
+    while progress.steps < limit and stop is None:
+        chunk = np.asarray(base.act(observe(sim, task, ep)), dtype=float)
+        if before_step is not None:
+            before_step(progress.steps, chunk)
+        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+    return progress
+
+
+def base_chunks(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
+                cfg: RolloutConfig) -> list[tuple[list[list[float]], float]]:
+    """(chunk, gripper command when it was made) for every decision of a base run."""
+    ep = start_episode(sim, task, base, seed, cfg)
+    out: list[tuple[list[list[float]], float]] = []
+    follow_base(sim, task, ep, base, cfg, task.horizon,
+                lambda _, chunk: out.append((chunk.tolist(), float(sim.gripper_command))))
+    return out
+
+
+def _decision_step(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
+                   cfg: RolloutConfig) -> int:
+    """A step of the base's run at which both pads touch the same body (the contact-rich
+    moments where a correction may matter), drawn from the seed's own stream."""
+    ep = start_episode(sim, task, base, seed, cfg)
+    eligible: list[int] = []
+
+    def note(step: int, _chunk: np.ndarray) -> None:
+        touch = _touching(sim)
+        if set(touch[0]) & set(touch[1]):
+            eligible.append(step)
+
+    progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, note)
+    candidates = eligible or list(range(max(1, progress.steps)))
+    return int(task_rng(task.name, seed, "decision").choice(candidates))
+
+
+def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                  cfg: RolloutConfig) -> BranchGroup:
+    step = _decision_step(sim, task, base, spec.seed, cfg)
+    ep = start_episode(sim, task, base, spec.seed, cfg)
+    progress = follow_base(sim, task, ep, base, cfg, step)
+    obs = observe(sim, task, ep)
+    saved = _fork(ep, base)  # the episode's and the base's state, restored with the engine
+    decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),
+                        obs.tactile.z.tolist(), obs.proprio().tolist(),
+                        np.asarray(base.fork().act(obs), dtype=float).tolist(),
+                        float(sim.gripper_command))
+    snap = sim.snapshot()
+    before, touch = sim.state().pose_vector(), _touching(sim)
+    group = BranchGroup(task.name, spec.index, spec.seed, decision)
+    choices = [np.zeros(7)] + [np.asarray(d, dtype=float) for d in spec.residuals]
+    budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
+    for k, delta in enumerate(choices):
+        sim.restore(snap)
+        err = float(np.max(np.abs(sim.state().pose_vector() - before)))
+        ep_k, base_k = _fork(*saved)
+        group.branches.append(_run_branch(sim, task, ep_k, base_k, k, delta, spec, budget,
+                                          progress.steps, cfg, err, _touching(sim) == touch))
+    sim.release(snap)
+    return group
+
+
+def _fork(ep, base: BasePolicy) -> tuple[Any, BasePolicy]:
+    """Copies of the episode record and the base, sharing what they shared (the scripted
+    base holds the episode it started on)."""
+    memo: dict[int, Any] = {}
+    return copy.deepcopy(ep, memo), base.fork(memo)
+
+
+def _run_branch(sim, task, ep, base, k, delta, spec, budget, start_step, cfg, err, match
+                ) -> Branch:
+    progress, stop, held = Progress(), None, 0
+    limit = min(budget * cfg.chunk_size, task.horizon - start_step)
+    intervention = spec.intervention_chunks * cfg.chunk_size
+    while progress.steps < limit and stop is None:
+        obs = observe(sim, task, ep)
+        action = np.asarray(base.act(obs), dtype=float)[0]
+        if progress.steps < intervention:
+            action = action + delta
+        stop = execute(sim, task, ep, action, cfg, progress)
+        m = sim.tactile_reading().m
+        held += int(m[ACTIVE[0]] > 0 and m[ACTIVE[1]] > 0)
+    stop = stop or "horizon"
+    return Branch(k, stop == "success", float(task.progress(sim, ep)),
+                  stop not in ("success", "horizon"), stop, progress.steps,
+                  held / max(1, progress.steps), err, bool(match))
+
+
+def save_groups(groups: list[BranchGroup], path: Path, meta: dict[str, Any]) -> Path:
+    """One JSON file: the groups with the configuration and seeds that made them."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"meta": meta, "groups": [g.to_dict() for g in groups]}))
+    tmp.replace(path)
+    return path
+
+
+def load_groups(path: Path) -> tuple[list[BranchGroup], dict[str, Any]]:
+    raw = json.loads(Path(path).read_text())
+    return [BranchGroup.from_dict(g) for g in raw["groups"]], raw["meta"]

@@ -1,0 +1,58 @@
+"""The work a worker runs. A job is plain, picklable data that knows how to run itself on a
+worker (`run(ctx)`): episodes here, and whatever a method brings (ViTaR brings its branch
+collection), so a new method adds jobs without touching the workers or the executors."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import EpisodeRecord
+from harness.runtime.bases import BasePolicy
+from harness.runtime.method import Method
+from harness.runtime.rollout import RolloutConfig, run_episode
+from harness.tasks import TASKS
+from harness.tasks.base import Task
+
+
+@dataclass
+class WorkerContext:
+    """What a job may use: the worker's simulator, base, method (if it was built with one),
+    rollout limits, and the tasks by name."""
+
+    sim: SimAdapter
+    base: BasePolicy
+    method: Method | None
+    rollout: RolloutConfig
+    tasks: dict[str, Task]
+
+    def task(self, name: str) -> Task:
+        if name not in self.tasks:
+            self.tasks[name] = TASKS.get(name)()
+        return self.tasks[name]
+
+
+class Job(ABC):
+    """One unit of work; its result goes back to the process that submitted it."""
+
+    @abstractmethod
+    def run(self, ctx: WorkerContext) -> Any: ...
+
+
+@dataclass(frozen=True)
+class EpisodeJob(Job):
+    """One evaluation episode of the worker's method on its base."""
+
+    task: str
+    index: int
+    seed: int
+
+    def run(self, ctx: WorkerContext) -> EpisodeRecord:
+        if ctx.method is None:
+            raise RuntimeError("an episode job needs a worker built with a method")
+        rec = run_episode(ctx.sim, ctx.task(self.task), ctx.method, ctx.base, self.seed,
+                          ctx.rollout)
+        rec.index = self.index
+        return rec
