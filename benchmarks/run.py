@@ -2,6 +2,7 @@
 
     python -m benchmarks.run            # or: make bench
     python -m benchmarks.run --episodes 40 --json bench.json --sims pybullet maniskill
+    python -m benchmarks.run --publish docs/results/speed.md   # ... and the stamped table
 
 Per adapter, on the same held-block scene and at 20 Hz control:
   engine   bare physics substeps for one control period (the engine's own speed);
@@ -26,6 +27,7 @@ from threadpoolctl import threadpool_limits
 
 from harness.checks.adapter import engine_steps_per_second, raw_steps_per_second
 from harness.checks.tactile import tactile_cost_ms
+from harness.commands.publish import publish
 from harness.kernel.catalog import SIMS
 from harness.runtime import executors
 from harness.runtime.bases import ScriptedReference
@@ -99,6 +101,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
     ap.add_argument("--sims", nargs="*", default=SIMS.names())
     ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--publish", help="also write them as a stamped Markdown table here")
     args = ap.parse_args()
     threadpool_limits(1)  # as in every harness worker (see harness/runtime/worker.py)
 
@@ -128,6 +131,27 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
+    if args.publish:
+        print(f"published: {publish(args.publish, 'Speed', markdown(out), SPEED_NOTES)}")
+
+
+SPEED_NOTES = """Control steps per second at 20 Hz on this machine (2 cores, no GPU), one BLAS
+thread: `engine` is bare physics for one control period; `adapter` adds the contract's IK,
+the gripper servo on every substep and both pads' contacts; `harness` is whole episodes of
+the frozen reference through the rollout (observation, base chunk, clipping, judging),
+with resets and without them; `tactile` is milliseconds per control step of the tactile
+model for both pads. Figures move by 10-30% with machine load."""
+
+
+def markdown(out: dict[str, float]) -> str:
+    """One row per measure, one column per simulator."""
+    sims = sorted({k.split("/", 1)[0] for k in out})
+    measures = list(dict.fromkeys(k.split("/", 1)[1] for k in out))
+    rows = ["| measure | " + " | ".join(sims) + " |", "|---|" + "---|" * len(sims)]
+    for m in measures:
+        cells = [f"{out[f'{s}/{m}']:.1f}" if f"{s}/{m}" in out else "-" for s in sims]
+        rows.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
 
 
 if __name__ == "__main__":

@@ -15,3 +15,26 @@ def format_run_table(summary: dict) -> str:
                     f"{s['num_errors']:>8}{s['seconds_per_episode']:>8.2f}")
     rows.append(f"{'mean':<{w}}{summary['mean_success_rate']:>10.3f}")
     return "\n".join([head, *rows])
+
+
+def format_matched_table(summary: dict) -> str:
+    """Markdown: per task the frozen base alone, the method, and the paired difference on
+    the same starts with its 95% interval, Rec, Pres and the method's unsafe rate."""
+    rows = ["| task | reference | " + summary["method"] + " | paired difference [95% CI] "
+            "| Rec | Pres | Unsafe |", "|---|---|---|---|---|---|---|"]
+    ref_rates, rates = [], []
+
+    def num(v) -> str:
+        return "-" if v is None else f"{v:.2f}"
+
+    for task, m in summary["matched"].items():
+        n = m["matched"]
+        ref_rates.append(m["reference_successes"] / n)
+        rates.append(m["method_successes"] / n)
+        rows.append(f"| {task} | {m['reference_successes']}/{n} | {m['method_successes']}/{n} | "
+                    f"{m['paired_difference']:+.2f} [{m['paired_ci_low']:+.2f}, "
+                    f"{m['paired_ci_high']:+.2f}] | {num(m['rec'])} | {num(m['pres'])} | "
+                    f"{m['unsafe']:.2f} |")
+    ref, mean = sum(ref_rates) / len(ref_rates), sum(rates) / len(rates)
+    rows.append(f"| mean | {ref:.3f} | {mean:.3f} | {mean - ref:+.3f} | | | |")
+    return "\n".join(rows)

@@ -1,6 +1,6 @@
-# The UniVTAC suite as ported to this harness (rigid-body CPU simulators; see
-# ../shared/design/TASKS.md and each task's docstring for its deviations): the paper's
-# seven tasks, 100-episode protocol, the ideal (nominal) robot.
+# The UniVTAC suite as ported to this harness (rigid-body CPU simulators; each task's
+# docstring says how it departs from UniVTAC's): the paper's seven tasks, 100-episode
+# protocol, the ideal (nominal) robot.
 name: univtac
 description: Contact-rich visuo-tactile tasks of the UniVTAC benchmark, 100-episode protocol
 kind: simulated

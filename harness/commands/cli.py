@@ -28,13 +28,19 @@ import os
 import sys
 from pathlib import Path
 
-from harness.commands.config import UsageError, compose, explicit_keys, group_options
+from harness.commands.config import (
+    UsageError,
+    compose,
+    compose_command,
+    explicit_keys,
+    group_options,
+)
 
-# The report commands: module, and its entry point taking the composed config as a dict.
+# The report commands: each module has CONFIG (a dataclass with validate()) and RUN.
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
            "trials": "harness.commands.trials", "gallery": "harness.commands.gallery"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
-                     "tracking.uri"}
+                     "tracking.uri", "publish"}
 
 
 def cmd_run(overrides: list[str]) -> int:
@@ -95,7 +101,9 @@ def cmd_ui(overrides: list[str]) -> int:
 def cmd_report(name: str, overrides: list[str]) -> int:
     """A report command: its config composed and validated before anything runs."""
     module = importlib.import_module(REPORTS[name])
-    module.main(compose(overrides, config_name=name, what=name, groups=()))
+    cfg = module.CONFIG(**compose_command(module.CONFIG, overrides, name))
+    cfg.validate()
+    module.RUN(cfg)
     return 0
 
 

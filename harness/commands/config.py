@@ -6,8 +6,8 @@ twice: `sim/<name>` from the adapter's engine settings dataclass, `method/<name>
 checks the types of every override against them), `suite/<name>` from suites/*.yaml (a
 suite also chooses its realism profile) and `realism/<name>` from suites/realism/*.yaml
 over the RealismProfile dataclass. `protocol/` and `executor/` are plain YAML in
-harness/conf/, beside `run`'s primary config (config.yaml); the report commands register a
-dataclass under their own name.
+harness/conf/, beside `run`'s primary config (config.yaml); a report command's config is its own
+dataclass, merged with its overrides by OmegaConf (`compose_command`).
 
 `compose` turns KEY=VALUE overrides into plain data. Anything bad - an unknown group
 option, an unknown key, a value of the wrong type - raises UsageError naming the bad value
@@ -174,8 +174,23 @@ def explicit_keys(overrides: list[str]) -> set[str]:
     return {ov.split("=", 1)[0].lstrip("+~") for ov in overrides if "=" in ov}
 
 
-def store_command_config(name: str, node: type) -> None:
-    """A report command's primary config (a dataclass), composed with `config_name=name`."""
-    from hydra.core.config_store import ConfigStore
+def compose_command(settings: type, overrides: list[str], what: str) -> dict[str, Any]:
+    """A report command's config: its dataclass with KEY=VALUE overrides merged by
+    OmegaConf (Hydra's config library), with the same checks and messages as `compose`.
+    Not through Hydra's defaults list: a report's `sim=` is a value, not the run's group."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
-    ConfigStore.instance().store(name=name, node=node)
+    node = OmegaConf.structured(settings)
+    defaults = OmegaConf.to_container(node)
+    for ov in overrides:
+        key, sep, _ = ov.partition("=")
+        if not sep:
+            raise UsageError(f"override {ov!r} is not KEY=VALUE")
+        _check_key(defaults, key, what)  # type: ignore[arg-type]
+    try:
+        merged = OmegaConf.merge(node, OmegaConf.from_dotlist(overrides))
+    except OmegaConfBaseException as exc:
+        detail = str(exc).strip().splitlines()[0]
+        raise UsageError(f"bad {what} setting: {detail}") from exc
+    return OmegaConf.to_container(merged)  # type: ignore[return-value]

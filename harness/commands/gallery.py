@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from harness.commands.config import UsageError, check_names, store_command_config
+from harness.commands.config import UsageError, check_names
 from harness.kernel.catalog import SIMS
 from harness.runtime.bases import ScriptedReference
 from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
@@ -41,15 +41,6 @@ class GalleryConfig:
         for key in ("width", "height"):
             if getattr(self, key) < 32:
                 raise UsageError(f"{key} must be an integer >= 32, got {getattr(self, key)!r}")
-
-
-store_command_config("gallery", GalleryConfig)
-
-
-def main(raw: dict) -> Path:
-    cfg = GalleryConfig(**raw)
-    cfg.validate()
-    return make_gallery(cfg)
 
 
 def _captioned(img: np.ndarray, text: str) -> np.ndarray:
@@ -97,3 +88,7 @@ def make_gallery(cfg: GalleryConfig, echo=print) -> Path:
         raise OSError(f"could not write {out}")
     echo(f"gallery: {out} ({len(cfg.tasks)} tasks x {len(cfg.sims)} simulators)")
     return out
+
+
+# `harness gallery`: its config (validated before anything runs) and what runs it
+CONFIG, RUN = GalleryConfig, make_gallery

@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from harness.checks.adapter import raw_steps_per_second, restore_error
-from harness.commands.config import UsageError, check_names, store_command_config
+from harness.commands.config import UsageError, check_names
 from harness.commands.publish import publish
 from harness.kernel.catalog import SIMS
 from harness.runtime import executors
@@ -58,15 +58,6 @@ class ParityConfig:
             raise UsageError(f"episodes must be a positive integer, got {self.episodes!r}")
         if self.workers is not None and self.workers < 1:
             raise UsageError(f"workers must be a positive integer or null, got {self.workers!r}")
-
-
-store_command_config("parity", ParityConfig)
-
-
-def main(raw: dict) -> Path:
-    cfg = ParityConfig(**raw)
-    cfg.validate()
-    return run_parity(cfg)
 
 
 def measure_adapter(sim_name: str) -> dict[str, float]:
@@ -153,3 +144,7 @@ def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
         metrics[f"parity/{sim}/raw_steps_per_s"] = a["raw_steps_per_s"]
     tracker.client.log_artifact(run_id, str(out_dir / "parity.md"))
     tracker.finish_parent(run_id, metrics, out_dir / "parity.json")
+
+
+# `harness parity`: its config (validated before anything runs) and what runs it
+CONFIG, RUN = ParityConfig, run_parity

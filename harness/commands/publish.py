@@ -13,10 +13,12 @@ from harness.runtime.tracking import git_commit
 
 
 def command_line() -> str:
-    """The harness command line this process was started with."""
-    args = sys.argv[1:] if Path(sys.argv[0]).name in ("harness", "__main__.py", "cli.py") \
-        else sys.argv
-    return "harness " + " ".join(shlex.quote(a) for a in args)
+    """The command line this process was started with (`harness ...`, or the benchmarks)."""
+    prog = Path(sys.argv[0])
+    args = " ".join(shlex.quote(a) for a in sys.argv[1:])
+    if prog.name == "run.py" and prog.parent.name == "benchmarks":
+        return f"python -m benchmarks.run {args}".strip()
+    return f"harness {args}".strip()
 
 
 def publish(path: str | Path, title: str, body: str, notes: str = "") -> Path:

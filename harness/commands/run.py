@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.commands.plan import ConfigError, Plan, name_variant, plan_run
+from harness.commands.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import EpisodeRecord
 from harness.runtime import executors
@@ -32,7 +33,7 @@ from harness.runtime.method import TrainContext
 from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
 from results.stats import matched_start, summarise
-from results.tables import format_run_table
+from results.tables import format_matched_table, format_run_table
 
 
 def default_run_name(cfg: dict[str, Any]) -> str:
@@ -94,6 +95,7 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
         saved = state.data["config"]
         saved["executor"] = cfg["executor"]  # how to run may change; what to run may not
         saved["progress_bar"] = cfg.get("progress_bar", True)
+        saved["publish"] = cfg.get("publish")
         cfg = saved
         plan = plan_run(cfg)
     else:
@@ -177,9 +179,28 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     tracker.finish_parent(parent, parent_metrics, summary_path)
     state.data["status"] = "finished"
     state.save()
-    echo(format_run_table(summary))
+    table = format_run_table(summary)
+    if "matched" in summary:  # a learned method: against the base alone, on the same starts
+        table += "\n\n" + format_matched_table(summary)
+    echo(table)
     echo(f"summary: {summary_path}")
+    if cfg.get("publish"):
+        title = f"{summary['method']} on {summary['suite']} ({summary['sim']})"
+        echo(f"published: {publish(cfg['publish'], title, run_doc(summary))}")
     return summary_path
+
+
+def run_doc(summary: dict) -> str:
+    """The run's tables in Markdown, with the wall time of each phase."""
+    parts = ["```", format_run_table(summary), "```"]
+    if "matched" in summary:
+        parts += ["", format_matched_table(summary)]
+    timing = summary.get("timing")
+    if timing:
+        parts += ["", "Wall time on this machine: " + ", ".join(
+            f"{k.removesuffix('_s').replace('_', ' ')} {v:.0f} s" for k, v in timing.items())
+            + "."]
+    return "\n".join(parts)
 
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,

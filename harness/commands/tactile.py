@@ -23,7 +23,7 @@ import numpy as np
 
 from harness.checks import tactile as checks
 from harness.checks.probe import press_and_drag
-from harness.commands.config import UsageError, check_names, store_command_config
+from harness.commands.config import UsageError, check_names
 from harness.commands.publish import publish
 from harness.kernel.catalog import SIMS
 from harness.runtime.protocol import eval_seed
@@ -47,15 +47,6 @@ class TactileReportConfig:
             raise UsageError(f"presses must be an integer >= 4, got {self.presses!r}")
         if self.slip_seeds < 1:
             raise UsageError(f"slip_seeds must be an integer >= 1, got {self.slip_seeds!r}")
-
-
-store_command_config("tactile", TactileReportConfig)
-
-
-def main(raw: dict) -> Path:
-    cfg = TactileReportConfig(**raw)
-    cfg.validate()
-    return run_report(cfg)
 
 
 TACTILE_NOTES = """Per simulator: texture detection (held-out accuracy of a logistic
@@ -159,3 +150,7 @@ def _log(cfg: TactileReportConfig, report: dict, out_dir: Path) -> None:
             metrics[f"tactile/spread/{phase}/{name.replace('/', '_')}"] = spread
     tracker.client.log_artifact(run_id, str(out_dir / "tactile.md"))
     tracker.finish_parent(run_id, metrics, out_dir / "tactile.json")
+
+
+# `harness tactile`: its config (validated before anything runs) and what runs it
+CONFIG, RUN = TactileReportConfig, run_report

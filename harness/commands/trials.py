@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.commands.config import UsageError, check_names, compose, store_command_config
+from harness.commands.config import UsageError, check_names, compose
 from harness.commands.plan import plan_run
 from harness.commands.run import train_method
 from harness.kernel.catalog import METHODS, SIMS
@@ -78,15 +78,6 @@ class TrialsConfig:
             raise UsageError(f"trials must be a positive integer, got {self.trials!r}")
         if self.seed < 0:
             raise UsageError(f"seed must be a non-negative integer, got {self.seed!r}")
-
-
-store_command_config("trials", TrialsConfig)
-
-
-def main(raw: dict) -> Path:
-    cfg = TrialsConfig(**raw)
-    cfg.validate()
-    return run_trials(cfg)
 
 
 @dataclass(frozen=True)
@@ -308,3 +299,7 @@ def format_trials(summary: dict) -> str:
                  for m in methods if per[m]["failure_notes"]}
         rows.append(f"{t:<{w}}{cells}  " + "; ".join(f"{m}: {n}" for m, n in notes.items()))
     return "\n".join([head, *rows])
+
+
+# `harness trials`: its config (validated before anything runs) and what runs it
+CONFIG, RUN = TrialsConfig, run_trials

@@ -21,6 +21,7 @@ output_dir: runs    # journals, summaries and (by default) the SQLite MLflow sto
 run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
 resume: null        # a run name or folder under output_dir to continue
 progress_bar: true
+publish: null       # a Markdown file to write the run's tables to, stamped (docs/results/...)
 
 rollout:
   chunk_size: 8       # H: steps in a base chunk

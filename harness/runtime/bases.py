@@ -29,8 +29,11 @@ from harness.tasks.base import task_rng
 class BasePolicy(ABC):
     name: str = "abstract"
     privileged: bool = False
+    settings: type | None = None  # its settings dataclass, if it takes any
 
     def __init__(self, **config: Any) -> None:
+        if config and self.settings is None:
+            raise TypeError(f"base {self.name!r} takes no settings, got {sorted(config)}")
         self.config = config
 
     @abstractmethod

@@ -49,11 +49,14 @@ class Method(ABC):
     name: str = "abstract"
     privileged: bool = False  # True only for methods that may read the true world state
     trains: bool = False
+    settings: type | None = None  # its settings dataclass (the one it is registered with)
     # The smallest settings that still exercise learning end to end (the method
     # conformance test trains with them); {} for methods that do not train.
     smoke_settings: dict[str, Any] = {}
 
     def __init__(self, **config: Any) -> None:
+        if config and self.settings is None:
+            raise TypeError(f"method {self.name!r} takes no settings, got {sorted(config)}")
         self.config = config
 
     def begin_episode(self, info: EpisodeInfo,  # noqa: B027 - optional hook

@@ -1,4 +1,4 @@
-"""The two tactile vectors the policies read (../shared/design/TACTILE.md).
+"""The two tactile vectors the policies read (docs/design.md, "The tactile model").
 
 - m: marker-derived contact descriptor (decides whether/which residual): per pad the mean
   displacement, mean and max magnitude, divergence (normal load), curl (twist) and the

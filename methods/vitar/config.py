@@ -1,6 +1,6 @@
 """ViTaR's settings: the paper's constants (Supplementary, "Reported Training and Inference
 Settings") and one switch per ablation. Every ablation is a value here, never a copy of the
-code (../shared/design/VITAR.md, "Ablations are switches")."""
+code (methods/vitar/README.md, "Ablations are switches")."""
 
 from __future__ import annotations
 

@@ -73,6 +73,7 @@ def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
 class ViTaR(Method):
     name = "vitar"
     trains = True
+    settings = ViTaRConfig
     smoke_settings = {"training_episodes": 2, "branches": {"groups": 3, "held_out_groups": 1},
                       "train": {"epochs": 5}}
 

@@ -1,7 +1,8 @@
-"""The adapter contract (adapters/base.py), checked for every registered adapter.
+"""The simulator contract (harness/kernel/sim.py), checked for every registered adapter.
 
-A new simulator is a new module plus passing this file. Tolerances that an engine cannot
-meet exactly (restore mid-grasp) are stated per adapter and the achieved error is printed.
+A new simulator is a new adapter package plus passing this file. Tolerances that an engine
+cannot meet exactly (restore mid-grasp) are stated per adapter and the achieved error is
+printed.
 """
 
 from __future__ import annotations
@@ -10,11 +11,13 @@ import numpy as np
 import pytest
 
 from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block, restore_error
+from harness.kernel.catalog import SIMS
 from harness.kernel.geometry import Pose, rotation_distance
-from harness.tasks import TASKS
 from harness.kernel.types import GRIPPER_MAX
+from harness.runtime.simulator import make_sim
+from harness.tasks import TASKS
 
-# Max pose-vector error after restore + 20 replayed steps, per adapter (see README).
+# Max pose-vector error after restore + 20 replayed steps, per adapter (adapter READMEs).
 RESTORE_TOLERANCE = {"pybullet": 1e-9, "maniskill": 1e-4, "robosuite": 1e-9}
 
 
@@ -129,6 +132,40 @@ def test_cameras_return_images_of_the_asked_size(adapter, camera):
     assert img.std() > 5.0, "image is blank"
     with pytest.raises(ValueError, match="valid"):
         adapter.render("ceiling", 8, 8)
+
+
+def test_cameras_turn_with_their_up_vector(adapter):
+    """A camera rolled 90 deg about its viewing axis sees the picture turned 90 deg: the
+    wrist camera turns with the hand in every engine (MuJoCo's free camera cannot roll, so
+    the adapter must not use one)."""
+    adapter.load_scene(block_scene())
+    adapter.reset_robot(Pose([0.3, -0.3, 0.5], GRASP_DOWN), GRIPPER_MAX)
+    eye, target = np.array([0.5, 0.0, 0.45]), np.array([0.53, 0.04, 0.0])  # block off-centre
+    img = [adapter._render_view(eye, target, up, 60.0, 64, 64).astype(float)
+           for up in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))]
+    same = np.abs(img[1] - img[0]).mean()
+    turned = min(np.abs(img[1] - np.rot90(img[0], k)).mean() for k in (1, 3))
+    assert turned < 0.5 * same, f"rolled view differs by {same:.1f}, turned by {turned:.1f}"
+
+
+def test_engine_settings_are_its_dataclass_and_unknown_ones_are_named():
+    for name in SIMS.names():
+        fields = sorted(f for f in SIMS.settings(name).__dataclass_fields__)
+        with pytest.raises(ValueError, match=f"unknown {name} engine settings \\['bogus'\\]"):
+            make_sim(name, engine={"bogus": 1})
+        assert "physics_hz" in fields
+
+
+def test_adapter_packages_register_without_importing_their_engine():
+    import subprocess
+    import sys
+
+    code = ("import sys; from harness.kernel.catalog import SIMS; SIMS.names(); "
+            "print(sorted(m for m in ('pybullet', 'sapien', 'mujoco', 'robosuite', 'torch') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.parametrize("task_name", TASKS.names())

@@ -10,7 +10,7 @@ import pytest
 from harness.checks import tactile as checks
 from harness.checks.adapter import grasp_block
 from harness.checks.probe import press_and_drag
-from harness.commands.config import UsageError, compose
+from harness.commands.config import UsageError, compose_command
 from harness.kernel.catalog import SIMS
 from harness.kernel.types import PADS
 from harness.runtime.simulator import make_sim
@@ -113,4 +113,4 @@ def test_the_tactile_command_refuses_bad_settings(bad, needle):
     from harness.commands.tactile import TactileReportConfig
 
     with pytest.raises(UsageError, match=needle.replace("[", r"\[")):
-        TactileReportConfig(**compose([bad], "tactile", "tactile", groups=())).validate()
+        TactileReportConfig(**compose_command(TactileReportConfig, [bad], "tactile")).validate()

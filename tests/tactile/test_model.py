@@ -1,19 +1,20 @@
-"""Physics of the tactile model on hand-made contact patches, one test per property in
-../shared/design/TACTILE.md (the adapters' wiring is in test_in_adapters.py)."""
+"""Physics of the tactile model on hand-made contact patches, one test per property the
+model claims (docs/design.md, "The tactile model"; the adapters' wiring is in
+test_in_adapters.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from harness.checks.tactile import held_out_accuracy
 from harness.kernel.geometry import Pose
 from harness.kernel.scene import Body, Cylinder, Scene, Shape, Sphere, TactileTexture
-from harness.checks.tactile import held_out_accuracy
+from harness.kernel.types import ContactPatch
 from harness.tactile.config import TactileConfig, marker_reference_mm
 from harness.tactile.descriptors import M_NAMES, Z_NAMES
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.sensor import TactileSensor
-from harness.kernel.types import ContactPatch
 
 MU = 0.8
 SCENE = Scene(bodies=(
