@@ -55,6 +55,7 @@ def test_unknown_command_lists_commands(tmp_path):
     assert res.returncode == 2 and "valid: run, list" in res.stderr
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     out = tmp_path / "out"
     res = harness("run", "protocol=smoke", "episodes=2", "executor=serial", f"output_dir={out}",
@@ -100,6 +101,7 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
                                                                       "summary.json"}
 
 
+@pytest.mark.slow
 def test_tracking_uri_comes_from_the_environment(tmp_path):
     store = tmp_path / "elsewhere.db"
     res = harness("run", "protocol=smoke", "episodes=1", "tasks=[lift_can]", "executor=serial",
@@ -134,6 +136,7 @@ def test_config_prints_every_default_from_its_one_source(tmp_path):
     assert yaml.safe_load(res.stdout)["realism"]["name"] == "nominal"
 
 
+@pytest.mark.slow
 def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
     out = tmp_path / "out"
     res = harness("parity", "sims=[pybullet]", "tasks=[lift_can]", "episodes=2", "workers=1",
@@ -159,6 +162,7 @@ def test_parity_rejects_unknown_settings(tmp_path):
     assert "unknown parity setting 'simz'; valid: episodes, output_dir" in res.stderr
 
 
+@pytest.mark.slow
 def test_tactile_report_writes_the_strip_and_logs_it(tmp_path):
     out = tmp_path / "out"
     res = harness("tactile", "sims=[pybullet]", "presses=6", "slip_seeds=1",
@@ -189,6 +193,7 @@ TINY_VITAR = ["method=vitar", "tasks=[lift_can]", "episodes=3", "executor=serial
               "method.branches.held_out_groups=2", "method.train.epochs=30"]
 
 
+@pytest.mark.slow
 def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_path):
     out = tmp_path / "out"
     runs = []

@@ -11,7 +11,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from tests.test_cli import harness
+
+pytestmark = pytest.mark.slow
 
 ARGS = ["tasks=[lift_can,insert_tube]", "episodes=4", "executor=serial", "seed=3",
         "progress_bar=false"]

@@ -39,6 +39,7 @@ def sim_for():
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
+@pytest.mark.slow
 def test_expert_solves_a_few_seeds(sim_for, sim_name, task_name, request):
     reason = KNOWN_GAPS.get((sim_name, task_name))
     if reason:
@@ -75,6 +76,7 @@ def test_judges_are_in_range_at_the_hand_over(sim_for, sim_name, task_name):
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
+@pytest.mark.slow
 def test_reference_fails_somewhere_and_succeeds_somewhere(sim_for, sim_name, task_name):
     """The reference must be neither hopeless nor perfect on a handful of seeds
     (the 100-seed figures are in the README; this guards against a collapse)."""

@@ -48,6 +48,7 @@ def test_operator_verdict_asks_again_on_a_bad_answer_and_keeps_the_note():
     assert all("method A" in s for s in said if s.startswith("trial"))  # blinded
 
 
+@pytest.mark.slow
 def test_a_session_records_every_trial_resumes_after_a_kill_and_is_tracked(tmp_path):
     cfg = TrialsConfig(methods=["reference", "expert"], tasks=["wipe_board"], trials=2,
                        output_dir=str(tmp_path))
@@ -89,6 +90,7 @@ def test_a_session_records_every_trial_resumes_after_a_kill_and_is_tracked(tmp_p
                                                                         "summary.json"}
 
 
+@pytest.mark.slow
 def test_operator_mode_from_the_command_line(tmp_path):
     res = harness("trials", "methods=[reference,expert]", "tasks=[wipe_board]", "trials=1",
                   "verdict=operator", f"output_dir={tmp_path}", cwd=tmp_path,
@@ -113,6 +115,7 @@ def test_trials_reject_bad_values_before_running(tmp_path, override, needle):
     assert not list(tmp_path.glob("trials__*"))
 
 
+@pytest.mark.slow
 def test_physical_suite_runs_under_its_profile(tmp_path):
     res = harness("run", "suite=physical", "protocol=smoke", "episodes=1", "executor=serial",
                   f"output_dir={tmp_path}", "run_name=phys", cwd=tmp_path)
@@ -127,6 +130,7 @@ def test_physical_suite_runs_under_its_profile(tmp_path):
     assert parent.data.tags["realism"] == "physical"
 
 
+@pytest.mark.slow
 def test_gallery_shows_start_and_success_per_simulator(tmp_path):
     out = tmp_path / "g.png"
     res = harness("gallery", "sims=[pybullet]", "tasks=[grasp_classify,insert_HDMI]",

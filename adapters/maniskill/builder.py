@@ -17,20 +17,9 @@ import numpy as np
 
 from adapters.maniskill.settings import ManiSkillSettings
 from adapters.panda_model import tactile_panda_urdf
+from harness.kernel import scene as sc
 from harness.kernel.geometry import Pose, quat_from_rotvec
 from harness.kernel.robot import ARM_EFFORT
-from harness.kernel.scene import (
-    Articulation,
-    Body,
-    Box,
-    Capsule,
-    Cylinder,
-    Mesh,
-    Scene,
-    Shape,
-    Sphere,
-    volume,
-)
 
 FINGERS = ("panda_leftfinger", "panda_rightfinger")
 ROBOT_GROUP_BIT = 1 << 30
@@ -128,7 +117,7 @@ class SapienBuilder:
                 shape.set_contact_offset(self.engine.contact_offset)
         return Built(robot, links, joints)
 
-    def contents(self, built: Built, scene: Scene) -> None:
+    def contents(self, built: Built, scene: sc.Scene) -> None:
         for body in scene.bodies:
             built.bodies[body.name] = self.body(built, body)
         for art in scene.articulations:
@@ -141,36 +130,36 @@ class SapienBuilder:
         f = friction if pad else max(0.0, 2.0 * friction - self.engine.pad_friction)
         return self._sapien.physx.PhysxMaterial(f, f, 0.0)
 
-    def add_shapes(self, builder, shapes: tuple[Shape, ...], material, density: float) -> None:
+    def add_shapes(self, builder, shapes: tuple[sc.Shape, ...], material, density: float) -> None:
         render = self._sapien.render
         for s in shapes:
             g, local = s.geometry, s.local_pose
             colour = render.RenderMaterial(base_color=list(s.rgba))
-            if isinstance(g, (Cylinder, Capsule)):
+            if isinstance(g, (sc.Cylinder, sc.Capsule)):
                 local = local * _Z_TO_X
             sp = sapien_pose(local)
-            if isinstance(g, Box):
+            if isinstance(g, sc.Box):
                 builder.add_box_collision(sp, list(g.half_extents), material, density)
                 builder.add_box_visual(sp, list(g.half_extents), colour)
-            elif isinstance(g, Cylinder):
+            elif isinstance(g, sc.Cylinder):
                 builder.add_cylinder_collision(sp, g.radius, g.length / 2.0, material, density)
                 builder.add_cylinder_visual(sp, g.radius, g.length / 2.0, colour)
-            elif isinstance(g, Capsule):
+            elif isinstance(g, sc.Capsule):
                 builder.add_capsule_collision(sp, g.radius, g.length / 2.0, material, density)
                 builder.add_capsule_visual(sp, g.radius, g.length / 2.0, colour)
-            elif isinstance(g, Sphere):
+            elif isinstance(g, sc.Sphere):
                 builder.add_sphere_collision(sp, g.radius, material, density)
                 builder.add_sphere_visual(sp, g.radius, colour)
-            elif isinstance(g, Mesh):
+            elif isinstance(g, sc.Mesh):
                 builder.add_convex_collision_from_file(g.path, sp, list(g.scale), material,
                                                        density)
                 builder.add_visual_from_file(g.path, sp, list(g.scale))
             else:
                 raise TypeError(f"unsupported geometry {g!r}")
 
-    def body(self, built: Built, body: Body):
+    def body(self, built: Built, body: sc.Body):
         builder = self.scene.create_actor_builder()
-        total = sum(volume(s.geometry) for s in body.shapes)
+        total = sum(sc.volume(s.geometry) for s in body.shapes)
         density = body.mass / total if body.mass > 0 else 1000.0
         friction = self.engine.table_friction if body.name == "table" else body.friction
         mat = self.material(friction, pad=body.name == "table")
@@ -183,12 +172,12 @@ class SapienBuilder:
                 shape.set_contact_offset(self.engine.contact_offset)
         return entity
 
-    def articulation(self, built: Built, art: Articulation) -> None:
+    def articulation(self, built: Built, art: sc.Articulation) -> None:
         ab = self.scene.create_articulation_builder()
         root = ab.create_link_builder()
         root.set_name(art.name)
         mat = self.material(art.friction)
-        total = sum(volume(s.geometry) for s in art.base_shapes)
+        total = sum(sc.volume(s.geometry) for s in art.base_shapes)
         self.add_shapes(root, art.base_shapes, mat,
                         art.base_mass / total if art.base_mass > 0 else 1000.0)
         builders = {"base": root}
@@ -196,7 +185,7 @@ class SapienBuilder:
             lb = ab.create_link_builder(builders[link.parent])
             lb.set_name(f"{art.name}/{link.name}")
             lb.set_joint_name(link.name)
-            vol = sum(volume(s.geometry) for s in link.shapes)
+            vol = sum(sc.volume(s.geometry) for s in link.shapes)
             self.add_shapes(lb, link.shapes, self.material(link.contact_friction),
                             link.mass / vol)
             # PhysX joints move along / about the joint frame's x: turn x onto the axis.

@@ -15,17 +15,7 @@ from pathlib import Path
 import pybullet as pb
 
 from adapters.panda_model import tactile_panda_urdf
-from harness.kernel.scene import (
-    Articulation,
-    Body,
-    Box,
-    Capsule,
-    Cylinder,
-    Mesh,
-    Shape,
-    Sphere,
-    centre_of_mass,
-)
+from harness.kernel import scene as sc
 
 FINGER_JOINTS = (9, 10)  # left, right
 
@@ -63,24 +53,24 @@ def load_robot(client: int, urdf: str, pad_friction: float, torsion_length: floa
     return robot
 
 
-def _shape_args(shape: Shape, visual: bool) -> dict:
+def _shape_args(shape: sc.Shape, visual: bool) -> dict:
     g = shape.geometry
-    if isinstance(g, Box):
+    if isinstance(g, sc.Box):
         args = {"shapeType": pb.GEOM_BOX, "halfExtents": list(g.half_extents)}
-    elif isinstance(g, (Cylinder, Capsule)):
-        kind = pb.GEOM_CYLINDER if isinstance(g, Cylinder) else pb.GEOM_CAPSULE
+    elif isinstance(g, (sc.Cylinder, sc.Capsule)):
+        kind = pb.GEOM_CYLINDER if isinstance(g, sc.Cylinder) else pb.GEOM_CAPSULE
         args = {"shapeType": kind, "radius": g.radius,
                 ("length" if visual else "height"): g.length}
-    elif isinstance(g, Sphere):
+    elif isinstance(g, sc.Sphere):
         args = {"shapeType": pb.GEOM_SPHERE, "radius": g.radius}
-    elif isinstance(g, Mesh):
+    elif isinstance(g, sc.Mesh):
         args = {"shapeType": pb.GEOM_MESH, "fileName": g.path, "meshScale": list(g.scale)}
     else:
         raise TypeError(f"unsupported geometry {g!r}")
     return args
 
 
-def _shapes(client: int, shapes: tuple[Shape, ...]) -> tuple[int, int]:
+def _shapes(client: int, shapes: tuple[sc.Shape, ...]) -> tuple[int, int]:
     """Collision and visual shape ids; several shapes become one compound."""
     if len(shapes) == 1:
         s = shapes[0]
@@ -113,7 +103,7 @@ def _shapes(client: int, shapes: tuple[Shape, ...]) -> tuple[int, int]:
     return col, vis
 
 
-def add_body(client: int, built: Built, body: Body) -> None:
+def add_body(client: int, built: Built, body: sc.Body) -> None:
     col, vis = _shapes(client, body.shapes)
     bid = pb.createMultiBody(baseMass=body.mass, baseCollisionShapeIndex=col,
                              baseVisualShapeIndex=vis, basePosition=body.pose.p.tolist(),
@@ -130,7 +120,7 @@ def add_body(client: int, built: Built, body: Body) -> None:
     built.names[(bid, -1)] = body.name
 
 
-def add_articulation(client: int, built: Built, art: Articulation) -> None:
+def add_articulation(client: int, built: Built, art: sc.Articulation) -> None:
     base_col, base_vis = _shapes(client, art.base_shapes)
     index = {"base": 0}
     masses, cols, viss, poss, orns, parents, types, axes = [], [], [], [], [], [], [], []
@@ -151,7 +141,7 @@ def add_articulation(client: int, built: Built, art: Articulation) -> None:
         basePosition=art.pose.p.tolist(), baseOrientation=art.pose.q.tolist(),
         linkMasses=masses, linkCollisionShapeIndices=cols, linkVisualShapeIndices=viss,
         linkPositions=poss, linkOrientations=orns,
-        linkInertialFramePositions=[list(centre_of_mass(link.shapes)) for link in art.links],
+        linkInertialFramePositions=[list(sc.centre_of_mass(link.shapes)) for link in art.links],
         linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
         linkParentIndices=parents, linkJointTypes=types, linkJointAxis=axes,
         physicsClientId=client)

@@ -16,25 +16,13 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from adapters.robosuite.settings import RobosuiteSettings
+from harness.kernel import scene as sc
 from harness.kernel.robot import (
     GRASP_IN_HAND,
     PAD_HALF_LENGTH,
     PAD_HALF_WIDTH,
     PAD_THICKNESS,
     GripperModel,
-)
-from harness.kernel.scene import (
-    Articulation,
-    Body,
-    Box,
-    Capsule,
-    Cylinder,
-    Mesh,
-    Scene,
-    Shape,
-    Sphere,
-    centre_of_mass,
-    volume,
 )
 
 FINGER_BASE_Z = 0.0524  # robosuite's finger bodies sit this far down its gripper body
@@ -52,19 +40,19 @@ def vec(v) -> str:
     return " ".join(f"{float(x):.9g}" for x in v)
 
 
-def _geom_xml(s: Shape, friction: str, name: str, mass: float | None) -> ET.Element:
+def _geom_xml(s: sc.Shape, friction: str, name: str, mass: float | None) -> ET.Element:
     g = s.geometry
     attrs = {"name": name, "pos": vec(s.local_pose.p), "quat": wxyz(s.local_pose.q),
              "rgba": vec(s.rgba), "friction": friction, "condim": "4"}
-    if isinstance(g, Box):
+    if isinstance(g, sc.Box):
         attrs.update(type="box", size=vec(g.half_extents))
-    elif isinstance(g, Cylinder):
+    elif isinstance(g, sc.Cylinder):
         attrs.update(type="cylinder", size=vec([g.radius, g.length / 2.0]))
-    elif isinstance(g, Capsule):
+    elif isinstance(g, sc.Capsule):
         attrs.update(type="capsule", size=vec([g.radius, g.length / 2.0]))
-    elif isinstance(g, Sphere):
+    elif isinstance(g, sc.Sphere):
         attrs.update(type="sphere", size=vec([g.radius]))
-    elif isinstance(g, Mesh):
+    elif isinstance(g, sc.Mesh):
         attrs.update(type="mesh", mesh=f"{name}_mesh")
     else:
         raise TypeError(f"unsupported geometry {g!r}")
@@ -200,7 +188,7 @@ class SceneModel:
         torsion = mu * self.torsion_length * self.engine.torsion_scale
         return f"{mu:.9g} {torsion:.9g} 0.0001"
 
-    def xml(self, template: str, scene: Scene) -> str:
+    def xml(self, template: str, scene: sc.Scene) -> str:
         root = ET.fromstring(template)
         world = root.find("worldbody")
         ET.SubElement(world, "light", {"pos": "0.5 0 1.5", "dir": "0 0 -1",
@@ -228,26 +216,26 @@ class SceneModel:
     @staticmethod
     def _mesh_assets(shapes, prefix: str, assets: ET.Element) -> None:
         for i, s in enumerate(shapes):
-            if isinstance(s.geometry, Mesh):
+            if isinstance(s.geometry, sc.Mesh):
                 ET.SubElement(assets, "mesh", {"name": f"{prefix}_g{i}_mesh",
                                                "file": s.geometry.path,
                                                "scale": vec(s.geometry.scale)})
 
-    def _body_xml(self, body: Body, assets: ET.Element) -> ET.Element:
+    def _body_xml(self, body: sc.Body, assets: ET.Element) -> ET.Element:
         el = ET.Element("body", {"name": body.name, "pos": vec(body.pose.p),
                                  "quat": wxyz(body.pose.q)})
         if not body.static:
             ET.SubElement(el, "freejoint", {"name": f"{body.name}__free"})
         self._mesh_assets(body.shapes, body.name, assets)
-        total = sum(volume(s.geometry) for s in body.shapes)
+        total = sum(sc.volume(s.geometry) for s in body.shapes)
         # A table carries friction 0: the object's coefficient then decides the pair.
         mu = 0.0 if body.static and body.name == "table" else body.friction
         for i, s in enumerate(body.shapes):
-            mass = body.mass * volume(s.geometry) / total if not body.static else None
+            mass = body.mass * sc.volume(s.geometry) / total if not body.static else None
             el.append(_geom_xml(s, self.friction(mu), f"{body.name}_g{i}", mass))
         return el
 
-    def _articulation_xml(self, art: Articulation, assets: ET.Element) -> ET.Element:
+    def _articulation_xml(self, art: sc.Articulation, assets: ET.Element) -> ET.Element:
         base = ET.Element("body", {"name": art.name, "pos": vec(art.pose.p),
                                    "quat": wxyz(art.pose.q)})
         if art.base_mass > 0:
@@ -261,7 +249,7 @@ class SceneModel:
             key = f"{art.name}/{link.name}"
             el = ET.SubElement(elements[link.parent], "body", {
                 "name": key, "pos": vec(link.joint_pose.p), "quat": wxyz(link.joint_pose.q)})
-            ET.SubElement(el, "inertial", {"pos": vec(centre_of_mass(link.shapes)),
+            ET.SubElement(el, "inertial", {"pos": vec(sc.centre_of_mass(link.shapes)),
                                            "mass": f"{link.mass:.9g}",
                                            "diaginertia": "1e-4 1e-4 1e-4"})
             ET.SubElement(el, "joint", {

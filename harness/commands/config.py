@@ -192,5 +192,7 @@ def compose_command(settings: type, overrides: list[str], what: str) -> dict[str
         merged = OmegaConf.merge(node, OmegaConf.from_dotlist(overrides))
     except OmegaConfBaseException as exc:
         detail = str(exc).strip().splitlines()[0]
-        raise UsageError(f"bad {what} setting: {detail}") from exc
+        key = getattr(exc, "full_key", None)
+        raise UsageError(f"bad {what} setting {key!r}: {detail}" if key else
+                         f"bad {what} setting: {detail}") from exc
     return OmegaConf.to_container(merged)  # type: ignore[return-value]

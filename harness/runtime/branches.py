@@ -53,7 +53,7 @@ class Decision:
     m: list[float]
     z: list[float]
     proprio: list[float]
-    reference_chunk: list[list[float]]
+    base_chunk: list[list[float]]  # the base's chunk at the decision
     gripper_command: float
 
 

@@ -1,7 +1,7 @@
 """Settings of the common tactile sensor model (one GelSight-Mini-like gel per pad).
 
 Units: the gel's image plane is in mm (the literature's unit for gels), forces in N.
-Pad frame (adapters/base.py): x along the finger towards its tip, y across it, z out of
+Pad frame (harness/kernel/robot.py): x along the finger towards its tip, y across it, z out of
 the gel towards the object. Image columns run along +x, rows along +y, so that the
 picture is the gel seen from the object's side.
 """
@@ -36,7 +36,7 @@ class TactileConfig:
     # 8 N/mm puts the saturated shift mu F_n / k_t at ~1-2 mm for 10-20 N grips.
     shear_stiffness: float = 8000.0  # N/m
     # Torsional stiffness = shear_stiffness * this radius^2; the torque limit is
-    # mu F_n * torsion_length (adapters.base.AdapterConfig.pad_torsion_length).
+    # mu F_n * torsion_length (harness.kernel.sim.AdapterConfig.pad_torsion_length).
     twist_radius_m: float = 0.005
     torsion_length_m: float = 0.004
     # How far beyond its footprint a contact drags markers (exponential falloff, mm).
