@@ -93,7 +93,7 @@ class Observation:
     step: int
     instruction: str
     robot: RobotState
-    contacts: dict[str, list[Contact]]
+    contacts: dict[str, list[Contact]]  # raw engine contacts: privileged methods only, else {}
     _render: Callable[[str, int, int], np.ndarray] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
     # Both pads' tactile reading (harness.tactile.sensor.TactileReading): images, markers
