@@ -143,13 +143,17 @@ with resets and without them; `tactile` is milliseconds per control step of the 
 model for both pads. Figures move by 10-30% with machine load."""
 
 
+def _figure(v: float) -> str:
+    return f"{v:,.0f}" if v >= 100 else f"{v:.2f}"
+
+
 def markdown(out: dict[str, float]) -> str:
     """One row per measure, one column per simulator."""
     sims = sorted({k.split("/", 1)[0] for k in out})
     measures = list(dict.fromkeys(k.split("/", 1)[1] for k in out))
     rows = ["| measure | " + " | ".join(sims) + " |", "|---|" + "---|" * len(sims)]
     for m in measures:
-        cells = [f"{out[f'{s}/{m}']:.1f}" if f"{s}/{m}" in out else "-" for s in sims]
+        cells = [_figure(out[f"{s}/{m}"]) if f"{s}/{m}" in out else "-" for s in sims]
         rows.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
