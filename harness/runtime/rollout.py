@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -59,10 +59,14 @@ def observe(sim: SimAdapter, task: Task, ep: Episode, privileged: bool = False
     """What a policy sees now: proprioception (as perceived), the instruction, cameras on
     demand and both pads' tactile reading; raw engine contacts only if `privileged`."""
     s = sim.state()
-    contacts = {pad: sim.contacts(pad) for pad in PADS} if privileged else {}
     return Observation(step=s.step - ep.handover_step, instruction=task.instruction,
-                       robot=sim.perceived_robot(), contacts=contacts, _render=sim.render,
-                       tactile=sim.tactile_reading())
+                       robot=sim.perceived_robot(),
+                       contacts=engine_contacts(sim) if privileged else {},
+                       _render=sim.render, tactile=sim.tactile_reading())
+
+
+def engine_contacts(sim: SimAdapter) -> dict[str, list]:
+    return {pad: sim.contacts(pad) for pad in PADS}
 
 
 def press_mm(sim: SimAdapter) -> float:
@@ -137,7 +141,7 @@ def run_episode(sim: SimAdapter, task: Task, method: Method, base: BasePolicy, s
         while progress.steps < task.horizon and stop is None:
             obs = observe(sim, task, ep)
             base_chunk = np.asarray(base.act(obs), dtype=float)
-            seen = observe(sim, task, ep, privileged=True) if method.privileged else obs
+            seen = replace(obs, contacts=engine_contacts(sim)) if method.privileged else obs
             chunk = check_chunk(method.act(seen, base_chunk), cfg)
             for action in chunk[:cfg.open_loop_steps]:
                 stop = execute(sim, task, ep, action, cfg, progress)
