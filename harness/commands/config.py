@@ -143,10 +143,9 @@ def _check_key(defaults: dict[str, Any], key: str, what: str) -> None:
         node, path = node[part], path + [part]
 
 
-def compose(overrides: list[str], config_name: str = "config", what: str = "run",
-            groups: tuple[str, ...] = GROUPS) -> dict[str, Any]:
-    """The resolved config as plain data; bad groups, options, keys or values raise
-    UsageError naming them."""
+def compose(overrides: list[str]) -> dict[str, Any]:
+    """The resolved run config (harness/conf/config.yaml) as plain data; bad groups,
+    options, keys or values raise UsageError naming them."""
     from omegaconf import OmegaConf
 
     register_groups()
@@ -156,17 +155,17 @@ def compose(overrides: list[str], config_name: str = "config", what: str = "run"
         if not sep:
             raise UsageError(f"override {ov!r} is not KEY=VALUE")
         key = key.lstrip("+~")
-        if key in groups:
+        if key in GROUPS:
             valid = group_options(key)
             if value not in valid:
                 raise UsageError(f"unknown {key} {value!r}; valid: {', '.join(valid)}")
             choices.append(ov)
         else:
             settings.append((key, ov))
-    defaults = OmegaConf.to_container(_hydra_compose(config_name, choices), resolve=False)
+    defaults = OmegaConf.to_container(_hydra_compose("config", choices), resolve=False)
     for key, _ in settings:
-        _check_key(defaults, key, what)  # type: ignore[arg-type]
-    cfg = _hydra_compose(config_name, overrides)
+        _check_key(defaults, key, "run")  # type: ignore[arg-type]
+    cfg = _hydra_compose("config", overrides)
     return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
 
 

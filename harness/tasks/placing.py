@@ -52,16 +52,19 @@ class PlaceScript(ScriptedPolicy):
         # policy (a residual) is turned back, not carried to the spot.
         self.hold_q = task.grasp_pose(ep.params).q
 
-    def _releasing(self, ee: Pose, gripper_command: float) -> bool:
+    def _release_grip(self) -> float:
         # The script tightens from the pre-phase's grip and holds its own; it opens only
-        # with the object set down on the spot (SpotRelease).
-        grip = max(self.grip, self.ep.data["grip"])
-        return self.release.releasing(ee.apply(self.base_in_ee), gripper_command, grip)
+        # with the object set down on the spot (SpotRelease): wider than either is a release.
+        return max(self.grip, self.ep.data["grip"])
+
+    def _releasing(self, ee: Pose, gripper_command: float) -> bool:
+        return self.release.releasing(ee.apply(self.base_in_ee), gripper_command,
+                                      self._release_grip())
 
     def update(self, obs: Observation) -> None:
         ee = obs.robot.ee_pose
-        grip = max(self.grip, self.ep.data["grip"])
-        if self.release.note(ee.apply(self.base_in_ee), obs.robot.gripper_command, grip):
+        if self.release.note(ee.apply(self.base_in_ee), obs.robot.gripper_command,
+                             self._release_grip()):
             return
         if self.sim is not None:
             self.base_in_ee = ee.inv().apply(self.task.object_base(self.sim, self.ep))
