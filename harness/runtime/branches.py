@@ -1,8 +1,11 @@
 """Restored-state branch groups: the outcome evidence EGM and RAM learn from.
 
 A group starts from a rollout of the frozen base on a *training* seed: at a decision point
-(a step where both pads touch, drawn from a seeded stream) the full state is saved - the
-engine, the gel's springs, the task's episode record and the base policy's own state. For
+the full state is saved - the engine, the gel's springs, the task's episode record and the
+base policy's own state. Decision points are the rollout's contact events
+(harness.runtime.events: the hand-over grasp, touch onset or loss, shear, load), several per
+rollout, drawn from the seed's own stream - the moments where ViTaR decides at deployment
+too; the older rule, `touching`, draws among the steps where both pads touch. For
 every choice (the base, then each residual) the state is restored and checked, the choice
 is applied to every action of one chunk (residual d added to the base's action), then the
 base continues for up to 30 chunks, the branch capped at 70 chunks and at the task's
@@ -23,25 +26,37 @@ import numpy as np
 
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import PADS
+from harness.kernel.types import Observation
 from harness.runtime.bases import BasePolicy
+from harness.runtime.events import ContactEvents, EventConfig
 from harness.runtime.rollout import Progress, RolloutConfig, execute, observe, start_episode
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks.base import Task, task_rng
 
 ACTIVE = [M_NAMES.index(f"{pad}/active") for pad in PADS]
+DECISION_RULES = ("contact_events", "touching")
 
 
 @dataclass(frozen=True)
 class GroupSpec:
-    """One restored-state group to collect."""
+    """The restored-state groups of one training rollout: `decisions` decision points of
+    the base's run on `seed`, one group each (fewer if the run has fewer points)."""
 
     task: str
-    index: int
+    index: int  # the rollout's index; its groups are index * decisions + j
     seed: int  # a training seed
     residuals: tuple[tuple[float, ...], ...]  # (K, 7) deltas d(u)
     intervention_chunks: int = 1
     continuation_chunks: int = 30
     max_chunks: int = 70
+    decisions: int = 1
+    rule: str = "touching"
+    events: EventConfig = EventConfig()
+
+    def __post_init__(self) -> None:
+        if self.rule not in DECISION_RULES:
+            raise ValueError(f"decision rule {self.rule!r} is not one of: "
+                             f"{', '.join(DECISION_RULES)}")
 
 
 @dataclass
@@ -55,6 +70,7 @@ class Decision:
     proprio: list[float]
     base_chunk: list[list[float]]  # the base's chunk at the decision
     gripper_command: float
+    event: str = "touching"  # what made it a decision point
 
 
 @dataclass
@@ -92,15 +108,17 @@ def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
 
 
 def follow_base(sim: SimAdapter, task: Task, ep, base: BasePolicy, cfg: RolloutConfig,
-                limit: int, before_step: Callable[[int, np.ndarray], None] | None = None
+                limit: int,
+                before_step: Callable[[int, Observation, np.ndarray], None] | None = None
                 ) -> Progress:
     """Execute the base's first action per decision until `limit` steps or a stop;
-    before_step(step, chunk) sees each decision before its action runs."""
+    before_step(step, obs, chunk) sees each decision before its action runs."""
     progress, stop = Progress(), None
     while progress.steps < limit and stop is None:
-        chunk = np.asarray(base.act(observe(sim, task, ep)), dtype=float)
+        obs = observe(sim, task, ep)
+        chunk = np.asarray(base.act(obs), dtype=float)
         if before_step is not None:
-            before_step(progress.steps, chunk)
+            before_step(progress.steps, obs, chunk)
         stop = execute(sim, task, ep, chunk[0], cfg, progress)
     return progress
 
@@ -111,30 +129,47 @@ def base_chunks(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
     ep = start_episode(sim, task, base, seed, cfg)
     out: list[tuple[list[list[float]], float]] = []
     follow_base(sim, task, ep, base, cfg, task.horizon,
-                lambda _, chunk: out.append((chunk.tolist(), float(sim.gripper_command))))
+                lambda _step, _obs, chunk: out.append((chunk.tolist(), float(sim.gripper_command))))
     return out
 
 
-def _decision_step(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
-                   cfg: RolloutConfig) -> int:
-    """A step of the base's run at which both pads touch the same body (the contact-rich
-    moments where a correction may matter), drawn from the seed's own stream."""
-    ep = start_episode(sim, task, base, seed, cfg)
-    eligible: list[int] = []
+def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                    cfg: RolloutConfig) -> list[tuple[int, str]]:
+    """The (step, event) decision points of the base's run on spec.seed, up to
+    spec.decisions of them, drawn from the seed's own stream, in step order."""
+    ep = start_episode(sim, task, base, spec.seed, cfg)
+    eligible: list[tuple[int, str]] = []
+    events = ContactEvents(spec.events)
 
-    def note(step: int, _chunk: np.ndarray) -> None:
+    def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
+        if spec.rule == "contact_events":
+            kind = events.update(obs.tactile.m)
+            if kind:
+                eligible.append((step, kind))
+            return
         touch = _touching(sim)
         if set(touch[0]) & set(touch[1]):
-            eligible.append(step)
+            eligible.append((step, "touching"))
 
     progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, note)
-    candidates = eligible or list(range(max(1, progress.steps)))
-    return int(task_rng(task.name, seed, "decision").choice(candidates))
+    candidates = eligible or [(s, "any") for s in range(max(1, progress.steps))]
+    rng = task_rng(task.name, spec.seed, "decision")
+    if spec.decisions == 1:  # one draw, as the rule has always made it
+        return [candidates[int(rng.choice(len(candidates)))]]
+    picked = rng.choice(len(candidates), size=min(spec.decisions, len(candidates)),
+                        replace=False)
+    return [candidates[i] for i in sorted(picked)]
+
+
+def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                   cfg: RolloutConfig) -> list[BranchGroup]:
+    return [collect_group(sim, task, base, spec, cfg, step, kind, spec.index * spec.decisions + j)
+            for j, (step, kind) in enumerate(decision_points(sim, task, base, spec, cfg))]
 
 
 def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
-                  cfg: RolloutConfig) -> BranchGroup:
-    step = _decision_step(sim, task, base, spec.seed, cfg)
+                  cfg: RolloutConfig, step: int, event: str, index: int) -> BranchGroup:
+    """The group at `step` of the base's run on spec.seed: every choice from one state."""
     ep = start_episode(sim, task, base, spec.seed, cfg)
     progress = follow_base(sim, task, ep, base, cfg, step)
     obs = observe(sim, task, ep)
@@ -142,10 +177,10 @@ def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec
     decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),
                         obs.tactile.z.tolist(), obs.proprio().tolist(),
                         np.asarray(base.fork().act(obs), dtype=float).tolist(),
-                        float(sim.gripper_command))
+                        float(sim.gripper_command), event)
     snap = sim.snapshot()
     before, touch = sim.state().pose_vector(), _touching(sim)
-    group = BranchGroup(task.name, spec.index, spec.seed, decision)
+    group = BranchGroup(task.name, index, spec.seed, decision)
     choices = [np.zeros(7)] + [np.asarray(d, dtype=float) for d in spec.residuals]
     budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
     for k, delta in enumerate(choices):

@@ -17,8 +17,17 @@ Success conditions:
 Deviations from UniVTAC, for a rigid-body port: one prism per episode (UniVTAC shows two
 look-alike objects; the choice here is only which pad); the texture is the tactile model's
 relief, not a mesh (rigid contact would not resolve 0.3 mm ridges the same in three engines).
-What touch reveals here: the texture, which is the task: the reference cannot see it and
-picks a pad by chance (its failure mode: the wrong pad).
+What touch reveals here: the texture, which is the task: the reference cannot see it, and
+its failure mode is the wrong pad.
+
+The reference, as the closed-loop visual policy it stands for: at every decision it heads
+for the pad on the side the block has already been carried to (more than COMMIT_M across
+from where it stood), and only while the block is still over its start does it follow its
+first guess, a coin flip (the texture is not in the image). So a change of the block's
+position changes its next actions. The bounded correction touch could make: at the grasp,
+when the pads feel ridges or none (the marker field's divergence differs by class), one
+chunk of +dy or -dy towards the class's pad; the reference then carries it there itself
+(tests/test_touch_corrections.py).
 """
 
 from __future__ import annotations
@@ -40,6 +49,7 @@ PAD_Y = 0.15
 ROUGH = TactileTexture("ridges", pitch_mm=2.0, amplitude_mm=0.3)
 COLOURS = {"rough": (0.8, 0.2, 0.2, 1.0), "smooth": (0.2, 0.3, 0.8, 1.0)}
 DOWN = Rotation.from_euler("x", np.pi)  # grasp frame pointing down, pads closing along y
+COMMIT_M = 0.02  # m across from the start past which the reference goes to that side's pad
 
 
 @TASKS.register_class
@@ -90,6 +100,13 @@ class GraspClassify(Placing):
                     carry_height=0.05)
 
     def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
-        # Contact-blind: the texture is not in the image, so the class is a coin flip.
+        # Contact-blind: the texture is not in the image, so the first guess is a coin flip.
         guess = "rough" if rng.random() < 0.5 else "smooth"
         return Spot(self.pad_centre(ep.params, guess), carry_height=0.05)
+
+    def revise_spot(self, ep: Episode, spot: Spot, base_now: np.ndarray) -> Spot:
+        across = float(base_now[1] - ep.params["y"])
+        if abs(across) <= COMMIT_M:
+            return spot
+        side = "rough" if across > 0 else "smooth"  # the rough pad is on the +y side
+        return Spot(self.pad_centre(ep.params, side), carry_height=spot.carry_height)

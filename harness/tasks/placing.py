@@ -68,6 +68,9 @@ class PlaceScript(ScriptedPolicy):
             return
         if self.sim is not None:
             self.base_in_ee = ee.inv().apply(self.task.object_base(self.sim, self.ep))
+        else:  # a camera policy re-decides where it is going from what it sees now
+            self.spot = self.task.revise_spot(self.ep, self.spot, ee.apply(self.base_in_ee))
+            self.release.spot = np.asarray(self.spot.base, dtype=float)
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         if self._releasing(ee, gripper_command):  # open fully, then back straight up
@@ -126,7 +129,12 @@ class Placing(SetDownTask):
 
     @abstractmethod
     def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
-        """Where the contact-blind reference thinks the spot is."""
+        """Where the contact-blind reference thinks the spot is, from the first image."""
+
+    def revise_spot(self, ep: Episode, spot: Spot, base_now: np.ndarray) -> Spot:
+        """The reference's spot at a decision, from where it sees the object now (its
+        base, as it believes it hangs in the hand). By default the first belief stands."""
+        return spot
 
     def grip_for(self, params: dict, force: float) -> float:
         """The finger command that squeezes the object with force (N per pad)."""

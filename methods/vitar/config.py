@@ -11,6 +11,7 @@ OPTION_SETS = ("structured", "random")
 EGM_LOSSES = ("raw_score", "pair_rank", "gap", "restore")  # restore = full EGM
 RAM_VARIANTS = ("egm_greedy", "outcome_only", "effect_only", "unweighted", "two_stage", "full")
 RESTORATIONS = ("strict_pass", "downweight", "none", "relaxed")
+DECISION_RULES = ("contact_events", "touching")
 
 
 def _choice(name: str, value: str, valid: tuple[str, ...]) -> None:
@@ -22,6 +23,12 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> None:
 class BranchConfig:
     groups: int = 20  # restored decision groups per task (paper: 20)
     held_out_groups: int = 10  # extra groups on other training seeds, for diagnostics only
+    # Decision points: the base's contact events (harness.runtime.events), up to
+    # `decisions_per_episode` per training rollout; ViTaR decides at the same events when
+    # deployed. "touching": one step per rollout among those where both pads touch, and a
+    # decision at every step when deployed (the rule before contact events).
+    decision_rule: str = "contact_events"
+    decisions_per_episode: int = 3
     residuals_per_group: int = 4  # 5 branches per group = base + 4 residuals
     intervention_chunks: int = 1  # intervention_chunk_count
     continuation_chunks: int = 30
@@ -86,6 +93,18 @@ class ViTaRConfig:
         _choice("egm_loss", self.egm_loss, EGM_LOSSES)
         _choice("ram", self.ram, RAM_VARIANTS)
         _choice("restoration", self.restoration, RESTORATIONS)
+        _choice("branches.decision_rule", self.branches.decision_rule, DECISION_RULES)
+        b = self.branches
+        for name in ("groups", "decisions_per_episode", "intervention_chunks", "max_chunks",
+                     "residuals_per_group"):
+            if int(getattr(b, name)) < 1:
+                raise ValueError(f"vitar branches.{name} must be >= 1, got {getattr(b, name)}")
+        if b.held_out_groups < 0:
+            raise ValueError(f"vitar branches.held_out_groups must be >= 0, got "
+                             f"{b.held_out_groups}")
+        if b.decision_rule == "touching" and b.decisions_per_episode != 1:
+            raise ValueError("vitar branches.decision_rule=touching takes one decision per "
+                             f"episode, got decisions_per_episode={b.decisions_per_episode}")
         if not 0 < self.residual_fraction <= 1:
             raise ValueError(f"vitar residual_fraction must be in (0, 1], got "
                              f"{self.residual_fraction}")

@@ -4,12 +4,19 @@ P>B / B>N: how often frozen EGM orders positive over base, base over negative. F
 recall of the adaptability gate. Off.T1: the selector's top-1 equals the best observed
 positive residual, over held-out groups that have one. Coverage and best gain describe the
 option set itself: does the dictionary contain a fix, and how large is it.
+
+The oracle (`oracle`) judges the dictionary and the decision points before any selector is
+trained, from the branch outcomes alone: of the groups whose base branch fails, the share
+that some residual turns into a success (what a perfect selector could recover), and of the
+groups whose base branch succeeds, the share of residual branches that fail (what a wrong
+choice costs).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from harness.runtime.branches import BranchGroup
 from methods.vitar.targets import BASE, GroupTargets
 
 
@@ -55,3 +62,18 @@ def summarise(effects: np.ndarray, gate: np.ndarray, choices: np.ndarray,
     return {"p_gt_b": pb, "b_gt_n": bn, "fpr_at_80_recall": fpr_at_recall(gate, labels),
             "off_t1": top1_agreement(choices, targets), "positive_coverage": coverage,
             "best_gain": gain, "groups": float(len(targets))}
+
+
+def oracle(groups: list[BranchGroup]) -> dict[str, float | None]:
+    """Success of the base branch and of the best branch per group, the share of base
+    failures some residual fixes, and the share of residual branches that fail where the
+    base succeeds (None where there is nothing to divide by)."""
+    base_ok = np.array([g.branches[BASE].success for g in groups], dtype=bool)
+    fixed = np.array([any(b.success for b in g.branches[1:]) for g in groups], dtype=bool)
+    broken = [not b.success for g, ok in zip(groups, base_ok) if ok for b in g.branches[1:]]
+    fails = int((~base_ok).sum())
+    return {"base_success": float(base_ok.mean()) if len(groups) else None,
+            "oracle_success": float((base_ok | fixed).mean()) if len(groups) else None,
+            "base_failures": float(fails),
+            "fixable_share": float((fixed & ~base_ok).sum() / fails) if fails else None,
+            "breakage": float(np.mean(broken)) if broken else None}

@@ -1,10 +1,15 @@
 """The residual option set R: the structured dictionary derived from the frozen reference's
 action chunks on training seeds, and the matched random 7D control.
 
-Structured: for every action coordinate, the reference's mean signed motion relative to
-that coordinate's safety bound; the coordinates with the largest such share are kept, each
-with its predominant sign. The gripper command is absolute, so its motion is the change of
-the command along the chunk (closing is negative). Magnitude: a global fraction of the
+Structured (the paper's rule: coordinate-aligned directions from the predominant signed
+motion components of the base's chunks): every action coordinate has two signed components,
+its mean positive part and its mean negative part over all steps of the reference's chunks,
+each relative to that coordinate's safety bound; the largest signed components are kept.
+A coordinate the base moves both ways (the carry towards either pad of grasp_classify) may
+keep both signs; one it moves one way only keeps that sign. The gripper command is
+absolute, so its motion is the change of the command along the chunk: "-gripper" closes
+(a tighter grip, which the scripts keep: they only ever tighten towards their own grip) and
+"+gripper" opens (a looser grip while it lasts, or a release where the base lets go). Magnitude: a global fraction of the
 safety bound, never tuned per task. Random: as many entries, the same normalised norm,
 random 7D directions.
 """
@@ -37,12 +42,15 @@ def structured_dictionary(motions: list[np.ndarray], size: int, fraction: float,
     """(size, 7) residual deltas and their names, from the reference's per-step motions."""
     if not motions:
         raise ValueError("no reference chunks to derive the residual dictionary from")
-    mean = np.concatenate(motions).mean(axis=0) / bounds
-    order = np.argsort(-np.abs(mean), kind="stable")[:size]
+    steps = np.concatenate(motions) / bounds
+    # components in the order (+dx, -dx, +dy, -dy, ...): ties keep that order
+    mass = np.stack([np.maximum(steps, 0.0).mean(axis=0),
+                     np.maximum(-steps, 0.0).mean(axis=0)], axis=1).reshape(-1)
+    order = np.argsort(-mass, kind="stable")[:size]
     deltas = np.zeros((len(order), 7))
     names = []
-    for row, j in enumerate(order):
-        sign = 1.0 if mean[j] >= 0 else -1.0
+    for row, c in enumerate(order):
+        j, sign = divmod(int(c), 2)[0], (1.0 if c % 2 == 0 else -1.0)
         deltas[row, j] = sign * fraction * bounds[j]
         names.append(("+" if sign > 0 else "-") + COORDINATES[j])
     return deltas, names

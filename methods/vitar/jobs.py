@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from harness.runtime.branches import BranchGroup, GroupSpec, base_chunks, collect_group
+from harness.runtime.branches import BranchGroup, GroupSpec, base_chunks, collect_groups
 from harness.runtime.jobs import Job, WorkerContext
 
 
@@ -24,10 +24,10 @@ class BaseChunksJob(Job):
 
 @dataclass(frozen=True)
 class BranchGroupJob(Job):
-    """One restored-state branch group on a training seed."""
+    """The restored-state branch groups of one training rollout (one per decision point)."""
 
     spec: GroupSpec
 
-    def run(self, ctx: WorkerContext) -> BranchGroup:
-        return collect_group(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
-                             ctx.rollout)
+    def run(self, ctx: WorkerContext) -> list[BranchGroup]:
+        return collect_groups(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
+                              ctx.rollout)

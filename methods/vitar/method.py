@@ -3,8 +3,9 @@
 learn() per task: the reference's chunks on training seeds fix the residual dictionary;
 branch groups on other training seeds (reused from the cache when the same ones exist);
 EGM and RAM trained on the first `groups`, diagnostics on the held-out rest; the frozen
-policy saved where every evaluation worker loads it. act(): decision-time observations
-only; a selected residual is added, scaled, to every action of one chunk.
+policy saved where every evaluation worker loads it. act(): decides at the contact events
+the groups were collected at, from decision-time observations only; a selected residual is
+added, scaled, to every action of one chunk.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from harness.kernel.types import Observation
 from harness.runtime.branches import GroupSpec, load_groups, save_groups
+from harness.runtime.events import ContactEvents
 from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
@@ -99,10 +102,11 @@ class ViTaR(Method):
         for task in ctx.tasks:
             t0 = time.perf_counter()
             residuals, names = self._dictionary(task, ctx, bounds)
-            groups = self._groups(task, ctx, residuals, names)
+            train, held = self._groups(task, ctx, residuals, names)
             timing["collection_s"] += time.perf_counter() - t0
             t0 = time.perf_counter()
-            self.report[task] = self._train_task(task, ctx, groups, residuals, names, bounds)
+            self.report[task] = self._train_task(task, ctx, train, held, residuals, names,
+                                                bounds)
             timing["training_s"] += time.perf_counter() - t0
         self.report["timing"] = timing
         ctx.log_metrics({f"time/{k}": v for k, v in timing.items()}, None)
@@ -120,31 +124,40 @@ class ViTaR(Method):
         motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
         return structured_dictionary(motions, size, fraction, bounds)
 
-    def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]):
+    def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]
+                ) -> tuple[list, list]:
+        """Training groups from the first rollouts, held-out groups from later ones (never
+        the same rollout), each rollout giving up to decisions_per_episode groups."""
         b = self.cfg.branches
-        n = b.groups + b.held_out_groups
-        key = json.dumps({**ctx.identity(), "task": task, "n": n,
+        per = b.decisions_per_episode
+        n_train, n_held = -(-b.groups // per), -(-b.held_out_groups // per)
+        key = json.dumps({**ctx.identity(), "task": task, "n": [b.groups, b.held_out_groups],
                           "residuals": np.round(residuals, 12).tolist(),
+                          "decisions": [b.decision_rule, per],
                           "branches": [b.intervention_chunks, b.continuation_chunks,
                                        b.max_chunks]}, sort_keys=True)
         path = ctx.cache_dir / f"branches_{task}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.json"
         if path.exists():  # the same groups exist: reuse them (and log which ones)
-            groups, _ = load_groups(path)
+            groups, meta = load_groups(path)
             ctx.log_artifact(path, "branch_groups")
-            return groups
-        jobs = [BranchGroupJob(GroupSpec(task, g, train_seed(ctx.seed, GROUP_SEED_OFFSET + g),
+            return groups[:meta["train_groups"]], groups[meta["train_groups"]:]
+        jobs = [BranchGroupJob(GroupSpec(task, r, train_seed(ctx.seed, GROUP_SEED_OFFSET + r),
                                          tuple(map(tuple, residuals)), b.intervention_chunks,
-                                         b.continuation_chunks, b.max_chunks))
-                for g in range(n)]
-        groups = sorted(ctx.run(jobs), key=lambda g: g.index)
-        save_groups(groups, path, {"key": json.loads(key), "names": names,
+                                         b.continuation_chunks, b.max_chunks, per,
+                                         b.decision_rule))
+                for r in range(n_train + n_held)]
+        found = sorted((g for gs in ctx.run(jobs) for g in gs), key=lambda g: g.index)
+        train = [g for g in found if g.index < n_train * per][:b.groups]
+        held = [g for g in found if g.index >= n_train * per][:b.held_out_groups]
+        save_groups(train + held, path, {"key": json.loads(key), "names": names,
+                                   "train_groups": len(train),
                                    "seeds": [j.spec.seed for j in jobs]})
         ctx.log_artifact(path, "branch_groups")
-        return groups
+        return train, held
 
-    def _train_task(self, task: str, ctx: TrainContext, groups, residuals: np.ndarray,
-                    names: list[str], bounds: np.ndarray) -> dict[str, Any]:
-        train, held = groups[:self.cfg.branches.groups], groups[self.cfg.branches.groups:]
+    def _train_task(self, task: str, ctx: TrainContext, train: list, held: list,
+                    residuals: np.ndarray, names: list[str], bounds: np.ndarray
+                    ) -> dict[str, Any]:
         data = task_data(train, residuals, bounds, self.cfg)
         egm, egm_curve = train_egm(data, self.cfg)
         ram = train_ram(data, evidence(egm, data.x, data.candidates), self.cfg)
@@ -162,9 +175,11 @@ class ViTaR(Method):
         report = {"residuals": names, "train_groups": len(train)}
         for label, part in (("train", train), ("held_out", held)):
             if part:
-                report[label] = self._diagnose(policy, part, residuals, bounds)
-                ctx.log_metrics({f"diag/{task}/{label}/{k}": v
-                                 for k, v in report[label].items() if v is not None}, None)
+                report[label] = {**self._diagnose(policy, part, residuals, bounds),
+                                 **diagnostics.oracle(part),
+                                 "events": dict(Counter(g.decision.event for g in part))}
+                ctx.log_metrics({f"diag/{task}/{label}/{k}": v for k, v in report[label].items()
+                                 if isinstance(v, float)}, None)
         return report
 
     def _diagnose(self, policy: TaskPolicy, groups, residuals, bounds) -> dict[str, Any]:
@@ -185,11 +200,17 @@ class ViTaR(Method):
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
         self._task, self._horizon = info.task, info.horizon
         self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
+        # the contact events the branch groups were collected at (one detector for both)
+        self._events = (ContactEvents() if self.cfg.branches.decision_rule == "contact_events"
+                        else None)
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
+        event = self._events.update(obs.tactile.m) if self._events is not None else "step"
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
             return base_chunk + self._delta
+        if event is None:  # not a decision point: the base's chunk as it is
+            return base_chunk
         policy = self._policy(self._task)
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
                          self._last_residual, base_chunk, obs.robot.gripper_command,

@@ -1,0 +1,64 @@
+"""The branch oracle of ViTaR's dictionary and decision points, on training seeds only.
+
+    python scripts/oracle.py [run overrides...]     e.g. tasks=[lift_can] sim=maniskill
+
+Collects (or reuses from the run's dataset cache) exactly the branch groups `harness run
+method=vitar` would train on, and prints, for the training and the held-out groups of each
+task, the share of base failures some residual fixes, what the best choice per group would
+reach, the breakage and the decision events. Nothing is trained and no evaluation seed is
+touched: this is the tool for judging a task's reference, its dictionary and its decision
+points before tuning anything else.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from harness.commands.config import compose
+from harness.commands.plan import plan_run
+from harness.kernel.catalog import METHODS
+from harness.runtime import executors
+from harness.runtime.method import TrainContext
+from harness.runtime.rollout import RolloutConfig
+from methods.vitar import diagnostics
+from methods.vitar.dictionary import safety_bounds
+
+
+def main(overrides: list[str]) -> None:
+    cfg = compose(["method=vitar", *overrides])
+    plan = plan_run(cfg)
+    method = METHODS.get("vitar")(**plan.worker.method_config)
+    rollouts = replace(plan.worker, method=None, method_config={})
+    out = Path(cfg["output_dir"])
+    ctx = TrainContext(sim=plan.worker.sim, engine=plan.worker.engine,
+                       control_hz=plan.worker.control_hz, rollout=plan.worker.rollout,
+                       tasks=plan.tasks, seed=int(cfg["seed"]), work_dir=out / "oracle",
+                       cache_dir=out / "datasets",
+                       run=lambda jobs: executors.run(plan.executor, rollouts, jobs,
+                                                      plan.workers),
+                       base=plan.worker.base, realism=plan.worker.realism)
+    bounds = safety_bounds(RolloutConfig(**ctx.rollout))
+    print(f"{'task':15s} {'part':8s} {'groups':>6s} {'base':>5s} {'oracle':>6s} "
+          f"{'fails':>5s} {'fixable':>7s} {'breaks':>6s}  dictionary / events")
+    for task in plan.tasks:
+        t0 = time.perf_counter()
+        residuals, names = method._dictionary(task, ctx, bounds)
+        parts = dict(zip(("train", "held_out"), method._groups(task, ctx, residuals, names)))
+        for label, groups in parts.items():
+            o = diagnostics.oracle(groups)
+            events: dict[str, int] = {}
+            for g in groups:
+                events[g.decision.event] = events.get(g.decision.event, 0) + 1
+            fmt = lambda v: "  -  " if v is None else f"{v:5.2f}"  # noqa: E731
+            print(f"{task:15s} {label:8s} {len(groups):6d} {fmt(o['base_success'])} "
+                  f"{fmt(o['oracle_success']):>6s} {int(o['base_failures']):5d} "
+                  f"{fmt(o['fixable_share']):>7s} {fmt(o['breakage']):>6s}  "
+                  f"{' '.join(names) if label == 'train' else events}")
+        print(f"{'':15s} ({time.perf_counter() - t0:.0f} s)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
