@@ -25,8 +25,7 @@ from typing import Any
 import numpy as np
 
 from harness.kernel.sim import SimAdapter
-from harness.kernel.types import PADS
-from harness.kernel.types import Observation
+from harness.kernel.types import PADS, Observation
 from harness.runtime.bases import BasePolicy
 from harness.runtime.events import ContactEvents, EventConfig
 from harness.runtime.rollout import Progress, RolloutConfig, execute, observe, start_episode

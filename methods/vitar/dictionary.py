@@ -9,9 +9,9 @@ A coordinate the base moves both ways (the carry towards either pad of grasp_cla
 keep both signs; one it moves one way only keeps that sign. The gripper command is
 absolute, so its motion is the change of the command along the chunk: "-gripper" closes
 (a tighter grip, which the scripts keep: they only ever tighten towards their own grip) and
-"+gripper" opens (a looser grip while it lasts, or a release where the base lets go). Magnitude: a global fraction of the
-safety bound, never tuned per task. Random: as many entries, the same normalised norm,
-random 7D directions.
+"+gripper" opens (a looser grip while it lasts, or a release where the base lets go).
+Magnitude: a global fraction of the safety bound, never tuned per task. Random: as many
+entries, the same normalised norm, random 7D directions.
 """
 
 from __future__ import annotations
