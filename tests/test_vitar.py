@@ -206,3 +206,35 @@ def test_egm_loss_matches_the_weighted_bradley_terry_formula_by_hand():
                          ViTaRConfig(egm_loss="raw_score")))
     mse = np.mean((np.array([0.2, 1.0, -0.5]) - np.array([0.5, 1.8, -0.2])) ** 2)
     assert raw == pytest.approx(mse + adapt, rel=1e-6)
+
+
+def test_dictionary_keeps_both_signs_of_a_coordinate_the_base_moves_both_ways():
+    left, right = np.zeros((4, 7)), np.zeros((4, 7))
+    left[:, 1], right[:, 1] = -0.01, 0.01  # carried to either side, episode by episode
+    left[:, 2] = right[:, 2] = 0.004  # and lifted a little
+    d, names = structured_dictionary([chunk_motion(left, 0.0), chunk_motion(right, 0.0)], 3,
+                                     0.25, BOUNDS)
+    assert names == ["+dy", "-dy", "+dz"]  # the mean dy is 0, its signed parts are not
+    np.testing.assert_allclose(d[1], [0, -0.0075, 0, 0, 0, 0, 0])
+
+
+def test_oracle_counts_fixable_base_failures_and_breakage_by_hand():
+    groups = [group([branch(0), branch(1, success=True), branch(2)], index=0),  # fixed
+              group([branch(0), branch(1), branch(2)], index=1),  # no fix
+              group([branch(0, success=True), branch(1, success=True), branch(2)], index=2)]
+    o = diagnostics.oracle(groups)
+    assert o["base_failures"] == 2 and o["fixable_share"] == 0.5
+    assert o["base_success"] == pytest.approx(1 / 3)
+    assert o["oracle_success"] == pytest.approx(2 / 3)
+    assert o["breakage"] == 0.5  # of the two residual branches where the base succeeds
+    assert diagnostics.oracle(groups[2:])["fixable_share"] is None  # nothing to fix
+
+
+def test_branch_settings_are_checked_with_the_bad_value():
+    for bad, needle in (({"groups": 0}, "branches.groups"),
+                        ({"held_out_groups": -5}, "held_out_groups"),
+                        ({"decision_rule": "sometimes"}, "contact_events"),
+                        ({"decision_rule": "touching", "decisions_per_episode": 3},
+                         "one decision")):
+        with pytest.raises(ValueError, match=needle):
+            ViTaRConfig.from_dict({"branches": bad})
