@@ -84,6 +84,13 @@ class ScriptedPolicy(ChunkPolicy):
             ee, grip = predict(ee, a), float(np.clip(a[6], 0.0, GRIPPER_MAX))
         return chunk
 
+    def keep_tighter_grip(self, gripper_command: float) -> None:
+        """A held object is held as tight as the policy sees itself holding it: a grip
+        made tighter (by another policy's residual) becomes the script's own grip, never
+        loosened while it holds the object (as a visual policy conditioned on its gripper
+        state would). Call it from `update` while holding; scripts keep `self.grip`."""
+        self.grip = min(self.grip, float(gripper_command))
+
     @staticmethod
     def settle_grip(gripper_command: float, grip: float, loosen: bool = False
                     ) -> np.ndarray | None:

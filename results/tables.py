@@ -38,3 +38,22 @@ def format_matched_table(summary: dict) -> str:
     ref, mean = sum(ref_rates) / len(ref_rates), sum(rates) / len(rates)
     rows.append(f"| mean | {ref:.3f} | {mean:.3f} | {mean - ref:+.3f} | | | |")
     return "\n".join(rows)
+
+
+def format_oracle_table(summary: dict) -> str:
+    """Markdown: per task, the branch oracle on the held-out groups (what the dictionary and
+    the decision points allow any selector, before one is trained) and the selector's own
+    held-out diagnostics."""
+    rows = ["| task | held-out groups | base fails | fixable share | oracle success | "
+            "breakage | positive coverage | best gain | Off.T1 |",
+            "|---|---|---|---|---|---|---|---|---|"]
+
+    def num(v) -> str:
+        return "-" if v is None else f"{v:.2f}"
+
+    for task, d in summary["diagnostics"].items():
+        rows.append(f"| {task} | {int(d['groups'])} | {int(d['base_failures'])} | "
+                    f"{num(d['fixable_share'])} | {num(d['oracle_success'])} | "
+                    f"{num(d['breakage'])} | {num(d['positive_coverage'])} | "
+                    f"{num(d['best_gain'])} | {num(d['off_t1'])} |")
+    return "\n".join(rows)

@@ -52,3 +52,14 @@ def test_grasp_classify_wrong_pad_is_fixed_by_one_chunk_towards_the_felt_class(s
         fixed += ok[towards_class]
         assert not ok[3 - towards_class]  # away from the class stays wrong
     assert fixed == 4
+
+
+@pytest.mark.parametrize("task_name, seeds", [("lift_can", (1001, 1003, 1004, 1005)),
+                                              ("lift_bottle", (1000, 1001, 1002, 1005))])
+def test_a_grip_too_loose_is_fixed_by_one_chunk_of_minus_gripper_at_the_grasp(sim, task_name,
+                                                                               seeds):
+    """Training seeds on which the reference's grip lets the object go; one chunk of a
+    tighter command at the grasp, kept by the reference, carries it through."""
+    for seed in seeds:
+        ok, _ = branches_at(sim, task_name, seed, 0, [residual(6, -1), residual(6, +1)])
+        assert ok == [False, True, False], (task_name, seed)

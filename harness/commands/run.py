@@ -27,13 +27,14 @@ from harness.commands.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import EpisodeRecord
 from harness.runtime import executors
+from harness.runtime.fingerprint import rollout_code_fingerprint
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.journal import Journal
 from harness.runtime.method import TrainContext
 from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
 from results.stats import matched_start, summarise
-from results.tables import format_matched_table, format_run_table
+from results.tables import format_matched_table, format_oracle_table, format_run_table
 
 
 def default_run_name(cfg: dict[str, Any]) -> str:
@@ -118,8 +119,10 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     parent = state.data["parent_run_id"]
 
     timing: dict[str, float] = {}
+    diagnostics: dict[str, dict] = {}
     if METHODS.get(plan.worker.method).trains:
-        plan, timing = train_method(plan, cfg, run_dir, output_dir, tracker, parent, echo)
+        plan, timing, diagnostics = train_method(plan, cfg, run_dir, output_dir, tracker,
+                                                 parent, echo)
 
     journal = Journal(run_dir / "journal.jsonl")
     wanted = [EpisodeJob(t, i, eval_seed(cfg["seed"], i))
@@ -166,6 +169,8 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
                                                     output_dir / "datasets", echo)
         timing["matched_reference_s"] = time.perf_counter() - t_ref
         summary["timing"] = timing
+    if diagnostics:  # the branch oracle and the selector's held-out diagnostics, per task
+        summary["diagnostics"] = diagnostics
     summary_path = run_dir / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
@@ -182,6 +187,8 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     table = format_run_table(summary)
     if "matched" in summary:  # a learned method: against the base alone, on the same starts
         table += "\n\n" + format_matched_table(summary)
+    if "diagnostics" in summary:
+        table += "\n\nHeld-out branch groups (training seeds):\n" + format_oracle_table(summary)
     echo(table)
     echo(f"summary: {summary_path}")
     if cfg.get("publish"):
@@ -195,6 +202,9 @@ def run_doc(summary: dict) -> str:
     parts = ["```", format_run_table(summary), "```"]
     if "matched" in summary:
         parts += ["", format_matched_table(summary)]
+    if "diagnostics" in summary:
+        parts += ["", "Held-out branch groups (training seeds; the oracle is the best of "
+                  "the group's branches):", "", format_oracle_table(summary)]
     timing = summary.get("timing")
     if timing:
         parts += ["", "Wall time on this machine: " + ", ".join(
@@ -204,7 +214,7 @@ def run_doc(summary: dict) -> str:
 
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
-                 parent: str, echo) -> tuple[Plan, dict[str, float]]:
+                 parent: str, echo) -> tuple[Plan, dict[str, float], dict[str, dict]]:
     """Train a learning method on training seeds before the protocol; the models it makes
     go to every evaluation worker through its config. A resumed run reuses them."""
     done = run_dir / "train" / "report.json"
@@ -231,16 +241,19 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         tracker.client.log_artifact(parent, str(done))
     config = {**plan.worker.method_config, **report["updates"]}
     timing = dict(report["report"].get("timing", {}))
-    return replace(plan, worker=replace(plan.worker, method_config=config)), timing
+    diagnostics = {t: r["held_out"] for t, r in report["report"].items()
+                   if isinstance(r, dict) and "held_out" in r}
+    return replace(plan, worker=replace(plan.worker, method_config=config)), timing, diagnostics
 
 
 def compare_with_reference(plan: Plan, wanted: list[EpisodeJob], journal: Journal,
                            cache_dir: Path, echo) -> dict[str, dict]:
     """The frozen base alone (`method=reference`) on the very same starts: paired success
-    difference, Rec, Pres. Its episodes are cached by (simulator settings, base, starts):
-    ablations share them."""
+    difference, Rec, Pres. Its episodes are cached by (simulator settings, base, starts,
+    rollout code): ablations share them."""
     spec = replace(plan.worker, method="reference", method_config={})
-    key = hashlib.sha1(json.dumps([asdict(spec), [asdict(e) for e in wanted]],
+    key = hashlib.sha1(json.dumps([asdict(spec), [asdict(e) for e in wanted],
+                                   rollout_code_fingerprint()],
                                   sort_keys=True).encode()).hexdigest()[:12]
     path = cache_dir / f"reference_episodes_{key}.json"
     if path.exists():

@@ -23,6 +23,7 @@ import numpy as np
 
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import Observation
+from harness.runtime.fingerprint import rollout_code_fingerprint
 from harness.tasks.base import Episode, Task
 
 
@@ -108,4 +109,4 @@ class TrainContext:
         """What makes rollouts of this context reproducible: dataset cache keys use it."""
         return {"sim": self.sim, "engine": self.engine, "hz": self.control_hz,
                 "rollout": self.rollout, "seed": self.seed, "base": self.base,
-                "realism": self.realism}
+                "realism": self.realism, "code": rollout_code_fingerprint()}

@@ -150,6 +150,7 @@ class InsertionScript(ScriptedPolicy):
         self.best_depth, self.stalled, self.backing_off = -1.0, 0, False
 
     def update(self, obs: Observation) -> None:
+        self.keep_tighter_grip(obs.robot.gripper_command)
         if self.sim is None:
             return
         # privileged: the peg's real pose in the hand, and whether it is still advancing

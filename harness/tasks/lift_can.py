@@ -19,6 +19,10 @@ top of the lift (UniVTAC's gel deforms; here the can cannot be re-seated on the 
 reliably in all three engines); the grasp offset is added so grip force matters for turning.
 What touch reveals here: a grip too loose for the can (pivot and slide show as shear and
 twist on both pads) - the reference's failure - while vision cannot tell 4 from 5 cm well.
+The bounded correction touch could make: at the grasp, when the pads feel a light load for
+the can's weight, one chunk of -gripper (a tighter command); the reference keeps a grip it
+sees itself holding, so the can is lifted and turned in the tighter grip
+(tests/test_touch_corrections.py).
 """
 
 from __future__ import annotations
@@ -82,6 +86,7 @@ class LiftCanScript(ScriptedPolicy):
     def update(self, obs: Observation) -> None:
         if self.start is None:
             self.start = obs.robot.ee_pose.p.copy()
+        self.keep_tighter_grip(obs.robot.gripper_command)
         if self.sim is None:
             return
         # privileged: where the can's axis really is in the hand; tighten on slip

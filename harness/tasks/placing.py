@@ -66,6 +66,7 @@ class PlaceScript(ScriptedPolicy):
         if self.release.note(ee.apply(self.base_in_ee), obs.robot.gripper_command,
                              self._release_grip()):
             return
+        self.keep_tighter_grip(obs.robot.gripper_command)
         if self.sim is not None:
             self.base_in_ee = ee.inv().apply(self.task.object_base(self.sim, self.ep))
         else:  # a camera policy re-decides where it is going from what it sees now
