@@ -21,15 +21,20 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> None:
 
 @dataclass(frozen=True)
 class BranchConfig:
-    groups: int = 20  # restored decision groups per task (paper: 20)
-    held_out_groups: int = 10  # extra groups on other training seeds, for diagnostics only
+    # Restored decision groups per task. The paper uses 20; here 40, because a group is
+    # cheap (about 0.1 s of simulation per branch) and 20 groups of 7 branches left the
+    # selector few positive examples per task.
+    groups: int = 40
+    held_out_groups: int = 20  # extra groups on other training seeds, for diagnostics only
     # Decision points: the base's contact events (harness.runtime.events), up to
     # `decisions_per_episode` per training rollout; ViTaR decides at the same events when
     # deployed. "touching": one step per rollout among those where both pads touch, and a
     # decision at every step when deployed (the rule before contact events).
     decision_rule: str = "contact_events"
     decisions_per_episode: int = 3
-    residuals_per_group: int = 4  # 5 branches per group = base + 4 residuals
+    # 7 branches per group = base + 6 residuals: with 4, the signed components of tasks
+    # that move both ways along several axes crowded out the gripper (lift_can's fix)
+    residuals_per_group: int = 6
     intervention_chunks: int = 1  # intervention_chunk_count
     continuation_chunks: int = 30
     max_chunks: int = 70
