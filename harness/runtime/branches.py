@@ -143,7 +143,7 @@ def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
     def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
         if spec.rule == "contact_events":
             kind = events.update(obs.tactile.m)
-            if kind:
+            if kind in task.decision_events:
                 eligible.append((step, kind))
             return
         touch = _touching(sim)

@@ -8,9 +8,10 @@ starts to slip, or loads the pads when it is lifted), and when the normal load c
 against m at the last event, so slow build-up (a creeping slip) fires too, once it is large
 enough.
 
-One detector serves branch collection (decision points of the base's training rollouts) and
-deployment (when the method decides), so both see the same points. It reads only what a
-method observes (m), never the engine.
+Every event moves the detector's reference point; a task's `decision_events` say which
+kinds are decision points for it. One detector serves branch collection (decision points
+of the base's training rollouts) and deployment (when the method decides), so both see the
+same points. It reads only what a method observes (m), never the engine.
 """
 
 from __future__ import annotations

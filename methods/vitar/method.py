@@ -25,6 +25,7 @@ from harness.runtime.events import ContactEvents
 from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
+from harness.tasks import TASKS
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import (
@@ -203,9 +204,12 @@ class ViTaR(Method):
         # the contact events the branch groups were collected at (one detector for both)
         self._events = (ContactEvents() if self.cfg.branches.decision_rule == "contact_events"
                         else None)
+        self._decides_at = TASKS.get(info.task).decision_events
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
         event = self._events.update(obs.tactile.m) if self._events is not None else "step"
+        if event is not None and self._events is not None and event not in self._decides_at:
+            event = None
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
             return base_chunk + self._delta
