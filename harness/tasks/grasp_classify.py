@@ -57,6 +57,8 @@ class GraspClassify(Placing):
     name = "grasp_classify"
     instruction = "put the rough block on the red pad and the smooth block on the blue pad"
     horizon = 100
+    # the texture is felt at the grasp, before the carry has chosen a side
+    decision_events = ("grasp",)
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"rough": bool(rng.random() < 0.5),

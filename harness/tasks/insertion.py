@@ -214,6 +214,8 @@ class Insertion(Task):
 
     spec: InsertionSpec
     held_object = "peg"
+    # the grip at the grasp; the rim or chamfer meeting the tip shows as shear on the pads
+    decision_events = ("grasp", "shear")
     reference_hole_std = 0.0025  # m: a camera's hole estimate, per episode
     reference_incline_std = 0.0  # rad: the same estimate's error in the hole's angle
 

@@ -114,6 +114,8 @@ class LiftBottle(SetDownTask):
     horizon = 140
     held_object = "bottle"
     slip_limit = 0.05
+    # the grip is set at the grasp; it settles and loads as the bottle is lifted and turned
+    decision_events = ("grasp", "touch_onset", "shear")
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"x": float(START[0] + rng.uniform(-0.01, 0.01)),

@@ -231,6 +231,8 @@ class PullOutKey(Task):
     instruction = "turn the key and pull it out of the lock"
     horizon = 80
     held_object = "lock/key"
+    # the grip at the grasp and as it settles on the bow; a blocked pull shears the pads
+    decision_events = ("grasp", "touch_onset", "shear")
     slip_limit = 0.015
     expert_force = 10.0  # N per pad: the pads' couple on the bow, ~4x the lock's resistance
     expert_turn = 0.06  # rad per step (1.2 rad/s)

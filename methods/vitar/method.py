@@ -41,6 +41,9 @@ from methods.vitar.targets import BASE
 from methods.vitar.train import evidence, task_data, train_egm, train_ram
 
 GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
+HELD_OUT_ROLLOUTS = 500  # held-out groups' rollouts start here, apart from the training ones
+MAX_ROLLOUTS = 500  # per part: a task whose base run has no decision point stops here
+COLLECTION = 2  # the version of the group collection below, part of the cache key
 
 
 def save_mlflow_model(module, path: Path) -> Path:
@@ -127,14 +130,14 @@ class ViTaR(Method):
 
     def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]
                 ) -> tuple[list, list]:
-        """Training groups from the first rollouts, held-out groups from later ones (never
-        the same rollout), each rollout giving up to decisions_per_episode groups."""
+        """Training groups from training rollouts 0, 1, ..., held-out groups from rollouts
+        HELD_OUT_ROLLOUTS, ... (never the same rollout), each rollout giving up to
+        decisions_per_episode groups; rollouts are added until each part is full."""
         b = self.cfg.branches
-        per = b.decisions_per_episode
-        n_train, n_held = -(-b.groups // per), -(-b.held_out_groups // per)
-        key = json.dumps({**ctx.identity(), "task": task, "n": [b.groups, b.held_out_groups],
+        key = json.dumps({**ctx.identity(), "task": task, "collection": COLLECTION,
+                          "n": [b.groups, b.held_out_groups],
                           "residuals": np.round(residuals, 12).tolist(),
-                          "decisions": [b.decision_rule, per],
+                          "decisions": [b.decision_rule, b.decisions_per_episode],
                           "branches": [b.intervention_chunks, b.continuation_chunks,
                                        b.max_chunks]}, sort_keys=True)
         path = ctx.cache_dir / f"branches_{task}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.json"
@@ -142,19 +145,31 @@ class ViTaR(Method):
             groups, meta = load_groups(path)
             ctx.log_artifact(path, "branch_groups")
             return groups[:meta["train_groups"]], groups[meta["train_groups"]:]
-        jobs = [BranchGroupJob(GroupSpec(task, r, train_seed(ctx.seed, GROUP_SEED_OFFSET + r),
-                                         tuple(map(tuple, residuals)), b.intervention_chunks,
-                                         b.continuation_chunks, b.max_chunks, per,
-                                         b.decision_rule))
-                for r in range(n_train + n_held)]
-        found = sorted((g for gs in ctx.run(jobs) for g in gs), key=lambda g: g.index)
-        train = [g for g in found if g.index < n_train * per][:b.groups]
-        held = [g for g in found if g.index >= n_train * per][:b.held_out_groups]
+        seeds: list[int] = []
+        train = self._collect(task, ctx, residuals, 0, b.groups, seeds)
+        held = self._collect(task, ctx, residuals, HELD_OUT_ROLLOUTS, b.held_out_groups, seeds)
         save_groups(train + held, path, {"key": json.loads(key), "names": names,
-                                   "train_groups": len(train),
-                                   "seeds": [j.spec.seed for j in jobs]})
+                                         "train_groups": len(train), "seeds": seeds})
         ctx.log_artifact(path, "branch_groups")
         return train, held
+
+    def _collect(self, task: str, ctx: TrainContext, residuals: np.ndarray, first: int,
+                 wanted: int, seeds: list[int]) -> list:
+        """`wanted` groups from rollouts first, first + 1, ... in order (a rollout with
+        fewer decision points than asked gives fewer groups: more rollouts follow)."""
+        b = self.cfg.branches
+        per, found, nxt = b.decisions_per_episode, [], first
+        while len(found) < wanted and nxt < first + MAX_ROLLOUTS:
+            n = -(-(wanted - len(found)) // per)
+            jobs = [BranchGroupJob(GroupSpec(task, r, train_seed(ctx.seed, GROUP_SEED_OFFSET + r),
+                                             tuple(map(tuple, residuals)), b.intervention_chunks,
+                                             b.continuation_chunks, b.max_chunks, per,
+                                             b.decision_rule))
+                    for r in range(nxt, nxt + n)]
+            seeds += [j.spec.seed for j in jobs]
+            found += sorted((g for gs in ctx.run(jobs) for g in gs), key=lambda g: g.index)
+            nxt += n
+        return found[:wanted]
 
     def _train_task(self, task: str, ctx: TrainContext, train: list, held: list,
                     residuals: np.ndarray, names: list[str], bounds: np.ndarray
