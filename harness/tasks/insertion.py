@@ -184,7 +184,10 @@ class InsertionScript(ScriptedPolicy):
         peg, tip = self._tip(ee)
         goal = np.array([0.0, 0.0, min(tip[2], self.spec.approach_height)])
         if self._advancing(ee):
-            goal = np.array([0.0, 0.0, max(-self.spec.target_depth, tip[2] - self.speed)])
+            # on towards the target depth; deeper than it (pushed there by another policy,
+            # or believed shallower than it is), it holds: a peg in is never pulled back
+            goal = np.array([0.0, 0.0, min(tip[2], max(-self.spec.target_depth,
+                                                       tip[2] - self.speed))])
         if self.backing_off:
             goal = np.array([0.0, 0.0, self.spec.approach_height])
         return np.concatenate([self._move_tip(ee, goal), [self.grip]])

@@ -192,6 +192,7 @@ class KeyScript(ScriptedPolicy):
         self.backing_off = False
 
     def update(self, obs: Observation) -> None:
+        self.keep_tighter_grip(obs.robot.gripper_command)
         if self.sim is None:
             return
         ee = obs.robot.ee_pose
