@@ -63,3 +63,20 @@ def test_a_grip_too_loose_is_fixed_by_one_chunk_of_minus_gripper_at_the_grasp(si
     for seed in seeds:
         ok, _ = branches_at(sim, task_name, seed, 0, [residual(6, -1), residual(6, +1)])
         assert ok == [False, True, False], (task_name, seed)
+
+
+# (task, training seed, decision step, coordinate, sign): one bounded correction at a
+# contact event of the reference's run that turns its failure into a success
+AT_CONTACT = [
+    ("insert_tube", 1006, 6, 0, +1),  # the rim, felt as shear: the tube moved across
+    ("insert_HDMI", 1002, 31, 2, -1),  # slid up the pads, the plug short: pushed home
+    ("put_bottle", 1007, 4, 2, -1),  # the bottle loads the pads as it is lifted
+    ("pull_out_key", 1003, 10, 2, +1),  # the grip settling on the bow as the key turns
+]
+
+
+@pytest.mark.parametrize("task_name, seed, step, coordinate, sign", AT_CONTACT)
+def test_a_bounded_correction_at_a_contact_event_fixes_a_reference_failure(
+        sim, task_name, seed, step, coordinate, sign):
+    ok, _ = branches_at(sim, task_name, seed, step, [residual(coordinate, sign)])
+    assert ok == [False, True]

@@ -20,6 +20,9 @@ straight pushes went in with 4 mm of aim error); the tube is grasped in the pre-
 closing on it in place rather than by a pick from a rack.
 What touch reveals here: edge contact. A tube that lands on the hole's rim is pushed back
 along the pads (shear) and tilted in the grasp (twist), on the side of the offset.
+The bounded correction touch could make: at the rim contact (a shear event), one chunk
+across the hole's plane or a turn about the tip, on the side the shear says; the reference
+then centres and pushes on from the moved state (tests/test_touch_corrections.py).
 """
 
 from __future__ import annotations

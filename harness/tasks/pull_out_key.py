@@ -43,6 +43,11 @@ blocked by the plate and the pads slide up the bow: shear along the fingers on b
 while the key stays (the reference's failure, which the camera cannot see inside the
 lock); and while turning, the torque the lock resists with (pressure moving to opposite
 edges of the two pads) and the key lagging the hand in the pads' give.
+The bounded correction touch could make: as the grip settles on the bow while the key
+turns (a touch-onset event), one chunk of +dz; the reference turns and pulls on from there
+(tests/test_touch_corrections.py). A key pulled off its angle would need a turn of a few
+degrees, well below one chunk of the shared residual size (8 x 0.05 rad), which the
+reference's own yaw servo would also undo: the main job shows no gain on this task.
 """
 
 from __future__ import annotations

@@ -18,6 +18,10 @@ Deviations from UniVTAC, for a rigid-body port: the cavity is a pocket in the sh
 a plain cylinder (a neck would meet the Panda's palm at this grasp height).
 What touch reveals here: the cavity's rim. A bottle lowered off-centre lands on the rim
 and is pushed up the pads (shear along the fingers) before it reaches the believed floor.
+The bounded correction touch could make: early, as the bottle loads the pads, one chunk of
+-dz changes the grasp height the reference carries and lowers it at
+(tests/test_touch_corrections.py); at the rim itself a shift of a few millimetres would
+be needed, and the reference's carry back to its estimate undoes a larger one.
 """
 
 from __future__ import annotations
