@@ -89,7 +89,7 @@ def test_deployment_decides_exactly_at_the_collection_decision_points():
 
     sim = make_sim("pybullet")
     try:
-        for task_name, seed in (("grasp_classify", 1000), ("insert_tube", 1002)):
+        for task_name, seed in (("lift_can", 1000), ("insert_tube", 1002)):
             task = TASKS.get(task_name)()
             spec = GroupSpec(task_name, 0, seed, (), decisions=1000, rule="contact_events")
             points = [s for s, _ in decision_points(sim, task, ScriptedReference(), spec,

@@ -20,12 +20,13 @@ same in all three engines); "fully down" is the
 connector's 10 mm engagement, as the socket has no floor; the plug is grasped in place.
 What touch reveals here: the plug's tilt in the hand (the contact patch is turned on both
 pads; the camera sees the plug only edge-on) and edge contact at the socket's rim.
-The bounded correction touch could make: when the plug has slid up the pads on entering
-(shear), it is shorter in the socket than the reference believes; one chunk of -dz pushes
-it home, and the reference, which never pulls a plug back, holds it there
-(tests/test_touch_corrections.py). A plug on the rim would need a shift of 1-3 mm across,
-far below one chunk of the shared residual size (8 x 7.5 mm): no entry of the dictionary
-makes it, which is why this task gains nothing here.
+The bounded correction touch could make: at the grasp, where the pads feel the plug's tilt
+(the contact patch turned on both gels), one chunk of a turn in the pads' plane (+dpitch or
+-dpitch, against the tilt); the reference aligns and pushes on from there, and never pulls
+a plug back once it is in (tests/test_touch_corrections.py). A plug on the rim beside the
+opening would need a shift of 1-3 mm across, far below one chunk of the shared residual
+size (8 x 7.5 mm); the reference's centring would also undo it. This is why this task
+gains little here.
 """
 
 from __future__ import annotations
