@@ -17,23 +17,23 @@ def format_run_table(summary: dict) -> str:
     return "\n".join([head, *rows])
 
 
+def _num(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
 def format_matched_table(summary: dict) -> str:
     """Markdown: per task the frozen base alone, the method, and the paired difference on
     the same starts with its 95% interval, Rec, Pres and the method's unsafe rate."""
     rows = ["| task | reference | " + summary["method"] + " | paired difference [95% CI] "
             "| Rec | Pres | Unsafe |", "|---|---|---|---|---|---|---|"]
     ref_rates, rates = [], []
-
-    def num(v) -> str:
-        return "-" if v is None else f"{v:.2f}"
-
     for task, m in summary["matched"].items():
         n = m["matched"]
         ref_rates.append(m["reference_successes"] / n)
         rates.append(m["method_successes"] / n)
         rows.append(f"| {task} | {m['reference_successes']}/{n} | {m['method_successes']}/{n} | "
                     f"{m['paired_difference']:+.2f} [{m['paired_ci_low']:+.2f}, "
-                    f"{m['paired_ci_high']:+.2f}] | {num(m['rec'])} | {num(m['pres'])} | "
+                    f"{m['paired_ci_high']:+.2f}] | {_num(m['rec'])} | {_num(m['pres'])} | "
                     f"{m['unsafe']:.2f} |")
     ref, mean = sum(ref_rates) / len(ref_rates), sum(rates) / len(rates)
     rows.append(f"| mean | {ref:.3f} | {mean:.3f} | {mean - ref:+.3f} | | | |")
@@ -47,13 +47,9 @@ def format_oracle_table(summary: dict) -> str:
     rows = ["| task | held-out groups | base fails | fixable share | oracle success | "
             "breakage | positive coverage | best gain | Off.T1 |",
             "|---|---|---|---|---|---|---|---|---|"]
-
-    def num(v) -> str:
-        return "-" if v is None else f"{v:.2f}"
-
     for task, d in summary["diagnostics"].items():
         rows.append(f"| {task} | {int(d['groups'])} | {int(d['base_failures'])} | "
-                    f"{num(d['fixable_share'])} | {num(d['oracle_success'])} | "
-                    f"{num(d['breakage'])} | {num(d['positive_coverage'])} | "
-                    f"{num(d['best_gain'])} | {num(d['off_t1'])} |")
+                    f"{_num(d['fixable_share'])} | {_num(d['oracle_success'])} | "
+                    f"{_num(d['breakage'])} | {_num(d['positive_coverage'])} | "
+                    f"{_num(d['best_gain'])} | {_num(d['off_t1'])} |")
     return "\n".join(rows)

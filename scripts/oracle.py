@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -49,9 +50,7 @@ def main(overrides: list[str]) -> None:
         parts = dict(zip(("train", "held_out"), method._groups(task, ctx, residuals, names)))
         for label, groups in parts.items():
             o = diagnostics.oracle(groups)
-            events: dict[str, int] = {}
-            for g in groups:
-                events[g.decision.event] = events.get(g.decision.event, 0) + 1
+            events = dict(Counter(g.decision.event for g in groups))
             fmt = lambda v: "  -  " if v is None else f"{v:5.2f}"  # noqa: E731
             print(f"{task:15s} {label:8s} {len(groups):6d} {fmt(o['base_success'])} "
                   f"{fmt(o['oracle_success']):>6s} {int(o['base_failures']):5d} "

@@ -4,6 +4,7 @@ refractory period; the same detector decides collection's points and deployment'
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from harness.runtime.events import ACTIVE, DX, LOAD, ContactEvents, EventConfig
 from harness.tactile.descriptors import M_NAMES
@@ -58,6 +59,24 @@ def test_refractory_steps_suppress_a_second_event():
     jump[DX[0]] += 1.0
     assert [ev.update(jump) for _ in range(4)] == [None, None, None, "shear"]
 
+
+
+def test_kinds_it_does_not_decide_at_still_move_the_reference_point():
+    ev = ContactEvents(EventConfig(refractory=1), decides_at=("shear",))
+    m = m_with()
+    assert ev.update(m) is None  # the grasp: an event, not a decision point here
+    loaded = m.copy()
+    loaded[LOAD[0]] += 0.05
+    assert ev.update(loaded) is None  # a load event, measured against the grasp
+    assert ev.update(loaded) is None  # ... and it moved the reference: nothing new
+    sheared = loaded.copy()
+    sheared[DX[1]] += 0.5
+    assert ev.update(sheared) == "shear"
+
+
+def test_an_unknown_decision_kind_is_refused_with_the_valid_ones():
+    with pytest.raises(ValueError, match="'slip'.*grasp, touch_onset"):
+        ContactEvents(decides_at=("grasp", "slip"))
 
 def test_deployment_decides_exactly_at_the_collection_decision_points():
     """ViTaR asked at every step of an episode consults its models only at the contact

@@ -138,12 +138,12 @@ def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
     spec.decisions of them, drawn from the seed's own stream, in step order."""
     ep = start_episode(sim, task, base, spec.seed, cfg)
     eligible: list[tuple[int, str]] = []
-    events = ContactEvents(spec.events)
+    events = ContactEvents(spec.events, task.decision_events)
 
     def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
         if spec.rule == "contact_events":
             kind = events.update(obs.tactile.m)
-            if kind in task.decision_events:
+            if kind:
                 eligible.append((step, kind))
             return
         touch = _touching(sim)

@@ -44,10 +44,18 @@ class EventConfig:
 
 
 class ContactEvents:
-    """Feed it m at every decision; it says which event (if any) that observation is."""
+    """Feed it m at every decision; it says which event (if any) that observation is, if
+    it is one of the kinds it decides at (`decides_at`, e.g. a task's decision_events).
+    Every event moves the reference point, whether it decides at its kind or not."""
 
-    def __init__(self, cfg: EventConfig | None = None) -> None:
+    def __init__(self, cfg: EventConfig | None = None,
+                 decides_at: tuple[str, ...] = EVENT_KINDS) -> None:
+        bad = sorted(set(decides_at) - set(EVENT_KINDS))
+        if bad:
+            raise ValueError(f"unknown contact event kind(s) {bad}; valid: "
+                             f"{', '.join(EVENT_KINDS)}")
         self.cfg = cfg or EventConfig()
+        self.decides_at = tuple(decides_at)
         self._ref: np.ndarray | None = None
         self._quiet = 0
 
@@ -61,9 +69,9 @@ class ContactEvents:
         kind = self._kind(m - self._ref)
         return self._fire(m, kind) if kind else None
 
-    def _fire(self, m: np.ndarray, kind: str) -> str:
+    def _fire(self, m: np.ndarray, kind: str) -> str | None:
         self._ref, self._quiet = m, self.cfg.refractory - 1
-        return kind
+        return kind if kind in self.decides_at else None
 
     def _kind(self, d: np.ndarray) -> str | None:
         c = self.cfg

@@ -7,11 +7,12 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from harness.runtime.branches import DECISION_RULES
+
 OPTION_SETS = ("structured", "random")
 EGM_LOSSES = ("raw_score", "pair_rank", "gap", "restore")  # restore = full EGM
 RAM_VARIANTS = ("egm_greedy", "outcome_only", "effect_only", "unweighted", "two_stage", "full")
 RESTORATIONS = ("strict_pass", "downweight", "none", "relaxed")
-DECISION_RULES = ("contact_events", "touching")
 
 
 def _choice(name: str, value: str, valid: tuple[str, ...]) -> None:

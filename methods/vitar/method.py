@@ -216,19 +216,18 @@ class ViTaR(Method):
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
         self._task, self._horizon = info.task, info.horizon
         self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
-        # the contact events the branch groups were collected at (one detector for both)
-        self._events = (ContactEvents() if self.cfg.branches.decision_rule == "contact_events"
-                        else None)
-        self._decides_at = TASKS.get(info.task).decision_events
+        # the contact events the branch groups were collected at (one detector for both);
+        # None: the "touching" rule, which decides at every step
+        self._events = (ContactEvents(decides_at=TASKS.get(info.task).decision_events)
+                        if self.cfg.branches.decision_rule == "contact_events" else None)
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
-        event = self._events.update(obs.tactile.m) if self._events is not None else "step"
-        if event is not None and self._events is not None and event not in self._decides_at:
-            event = None
+        # the detector sees every observation, also while a residual is in force
+        decides = self._events is None or self._events.update(obs.tactile.m) is not None
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
             return base_chunk + self._delta
-        if event is None:  # not a decision point: the base's chunk as it is
+        if not decides:  # not a decision point: the base's chunk as it is
             return base_chunk
         policy = self._policy(self._task)
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
