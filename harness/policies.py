@@ -19,6 +19,11 @@ from harness.kernel.types import GRIPPER_MAX, Observation
 GRIP_SLACK = 1e-4  # m
 # How much wider than the grip an opening must be to count as a release.
 RELEASE_MARGIN = 0.002  # m
+# How much tighter than its own grasp a script will come to hold what it sees itself
+# holding: a visual policy keeps grips within the range its demonstrations showed. Without
+# the cap, a tightening residual re-added on every replanned step would be adopted step
+# after step and close the gripper fully within one chunk.
+MAX_ADOPTED_TIGHTENING = 0.005  # m
 
 
 def move_towards(current: Pose, target: Pose, max_step: float, max_rot: float) -> np.ndarray:
@@ -66,6 +71,7 @@ class ScriptedPolicy(ChunkPolicy):
 
     def __init__(self, chunk_size: int = 8) -> None:
         self.chunk_size = chunk_size
+        self._grip_floor: float | None = None  # set by keep_tighter_grip
 
     def update(self, obs: Observation) -> None:  # noqa: B027 - optional hook
         """Refresh what the policy knows, once per decision."""
@@ -88,8 +94,13 @@ class ScriptedPolicy(ChunkPolicy):
         """A held object is held as tight as the policy sees itself holding it: a grip
         made tighter (by another policy's residual) becomes the script's own grip, never
         loosened while it holds the object (as a visual policy conditioned on its gripper
-        state would). Call it from `update` while holding; scripts keep `self.grip`."""
-        self.grip = min(self.grip, float(gripper_command))
+        state would), down to MAX_ADOPTED_TIGHTENING below the grip it first held. Call it
+        from `update` while holding; scripts keep `self.grip`. A script's own tightening
+        (the expert's, on slip) is not capped."""
+        if self._grip_floor is None:
+            self._grip_floor = self.grip - MAX_ADOPTED_TIGHTENING
+        if gripper_command < self.grip:
+            self.grip = max(float(gripper_command), min(self.grip, self._grip_floor))
 
     @staticmethod
     def settle_grip(gripper_command: float, grip: float, loosen: bool = False
