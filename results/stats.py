@@ -49,6 +49,22 @@ def summarise(records: Iterable[EpisodeRecord]) -> dict:
     }
 
 
+def paired_difference(pairs: Iterable[tuple[bool, bool]]) -> dict:
+    """Success rate of a minus b over matched pairs (a_success, b_success), with a 95% Wald
+    interval for matched pairs (on the discordant pairs): the interval every paired
+    comparison here reports."""
+    pairs = list(pairs)
+    n = len(pairs)
+    if n == 0:
+        raise ValueError("no matched pairs")
+    b = sum(x and not y for x, y in pairs)  # a only
+    c = sum(y and not x for x, y in pairs)  # b only
+    diff = (b - c) / n
+    se = math.sqrt(max(0.0, b + c - (b - c) ** 2 / n)) / n
+    return {"pairs": n, "a_only": b, "b_only": c, "difference": diff,
+            "ci_low": diff - Z95 * se, "ci_high": diff + Z95 * se}
+
+
 def matched_start(method: Iterable[EpisodeRecord], reference: Iterable[EpisodeRecord]
                   ) -> dict:
     """Paired comparison on the same starts (matched by seed): Rec = success where the
@@ -61,10 +77,7 @@ def matched_start(method: Iterable[EpisodeRecord], reference: Iterable[EpisodeRe
         raise ValueError("no matched starts between the two runs")
     failed = [m for m, r in pairs if not r.success]
     kept = [m for m, r in pairs if r.success]
-    b = sum(m.success and not r.success for m, r in pairs)  # method only
-    c = sum(r.success and not m.success for m, r in pairs)  # reference only
-    diff = (b - c) / n
-    se = math.sqrt(max(0.0, b + c - (b - c) ** 2 / n)) / n
+    d = paired_difference((m.success, r.success) for m, r in pairs)
     return {
         "matched": n,
         "reference_successes": sum(r.success for _, r in pairs),
@@ -72,9 +85,9 @@ def matched_start(method: Iterable[EpisodeRecord], reference: Iterable[EpisodeRe
         "rec": sum(m.success for m in failed) / len(failed) if failed else None,
         "pres": sum(m.success for m in kept) / len(kept) if kept else None,
         "unsafe": sum(m.unsafe for m, _ in pairs) / n,
-        "paired_difference": diff,
-        "paired_ci_low": diff - Z95 * se,
-        "paired_ci_high": diff + Z95 * se,
-        "method_only": b,
-        "reference_only": c,
+        "paired_difference": d["difference"],
+        "paired_ci_low": d["ci_low"],
+        "paired_ci_high": d["ci_high"],
+        "method_only": d["a_only"],
+        "reference_only": d["b_only"],
     }

@@ -33,3 +33,39 @@ def test_summarise_counts_errors_as_failures():
     assert (s["episodes"], s["successes"], s["unsafe"], s["num_errors"]) == (4, 2, 1, 1)
     assert s["success_rate"] == 0.5
     assert s["stop_reasons"] == {"error": 1, "slip": 1, "success": 2}
+
+
+def _ep(task, seed, success):
+    return EpisodeRecord(task, seed, seed, success, False,
+                         "success" if success else "horizon", 10, 0.5, 0.1)
+
+
+def test_paired_difference_by_hand():
+    from results.stats import paired_difference
+
+    # 6 pairs: a only twice, b only once, three concordant
+    d = paired_difference([(1, 0), (1, 0), (0, 1), (1, 1), (0, 0), (1, 1)])
+    assert (d["pairs"], d["a_only"], d["b_only"]) == (6, 2, 1)
+    se = (3 - 1 / 6) ** 0.5 / 6
+    assert d["difference"] == pytest.approx(1 / 6)
+    assert d["ci_low"] == pytest.approx(1 / 6 - 1.959964 * se, abs=1e-6)
+
+
+def test_ablation_orderings_pair_by_task_and_seed_and_name_the_verdicts():
+    from results.ablations import full_versus, ordering_report, verdict
+
+    # two tasks share seeds 0..39: full wins every task-0 start and loses none, the
+    # random option set fails everything; wo_tac has the same episodes as full
+    full = [_ep("a", s, True) for s in range(40)] + [_ep("b", s, s % 2 == 0) for s in range(40)]
+    worse = [_ep("a", s, False) for s in range(40)] + [_ep("b", s, s % 2 == 0)
+                                                       for s in range(40)]
+    d = full_versus(full, worse)
+    assert (d["pairs"], d["a_only"], d["b_only"]) == (80, 40, 0)
+    assert verdict(d) == "holds" and verdict(full_versus(worse, full)) == "reversed"
+    assert verdict(full_versus(full, full)) == "identical episodes"
+    report = ordering_report({"full": 0.75, "option_random": 0.25, "wo_tac": 0.75},
+                             {"full": full, "option_random": worse, "wo_tac": full})
+    assert "| option set | option_random | 31.0% | 25.0% | +50.0 [" in report
+    assert "| contact / scale | wo_tac | 46.0% | 75.0% | +0.0 [+0.0, +0.0] | identical" in report
+    with pytest.raises(ValueError, match="full method"):
+        ordering_report({"wo_tac": 0.5}, {"wo_tac": full})

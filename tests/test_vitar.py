@@ -185,6 +185,18 @@ def test_every_ablation_is_a_valid_config_and_names_are_checked():
         parse(["names=[wo_touch]"])
 
 
+def test_ablation_tables_again_refuse_a_missing_source_and_extra_overrides(tmp_path):
+    from harness.commands.ablations import run_ablations
+    from harness.commands.config import UsageError
+
+    with pytest.raises(UsageError, match="no such file"):
+        run_ablations([f"from={tmp_path / 'ablations.json'}"])
+    with pytest.raises(UsageError, match=r"only publish= beside it, got \['episodes=3'\]"):
+        run_ablations([f"from={tmp_path / 'ablations.json'}", "episodes=3"])
+    with pytest.raises(UsageError, match="only publish="):
+        run_ablations(["episodes=3", f"from={tmp_path}"])
+
+
 def test_egm_loss_matches_the_weighted_bradley_terry_formula_by_hand():
     from methods.vitar.train import egm_loss
 

@@ -8,6 +8,10 @@ difference against the reference, Rec / Pres / Unsafe).
     harness ablations                                  # all of them, default sim
     harness ablations names=[full,wo_tac,option_random] sim=maniskill episodes=50
     harness ablations publish=docs/results/ablations.md    # ... and the table, stamped
+    harness ablations from=runs/ablations.json publish=...  # the tables again, no re-run
+
+Below the table: the paper's ablation orderings checked on this port (results/ablations.py),
+each variant against the full method on the same evaluation starts.
 """
 
 from __future__ import annotations
@@ -20,6 +24,9 @@ import yaml
 from harness.commands.config import UsageError, compose
 from harness.commands.publish import publish
 from harness.commands.run import run
+from harness.kernel.types import EpisodeRecord
+from harness.runtime.journal import Journal
+from results.ablations import ordering_report
 
 ABLATIONS: dict[str, list[str]] = {
     "full": [],
@@ -53,6 +60,9 @@ def parse(overrides: list[str]) -> tuple[list[str], list[str], str | None]:
     names, rest, doc = list(ABLATIONS), [], None
     for ov in overrides:
         key, _, value = ov.partition("=")
+        if key == "from":
+            raise UsageError("from= regenerates the tables of finished ablations and takes "
+                             "only publish= beside it")
         if key == "names":
             names = yaml.safe_load(value)
             if not isinstance(names, list):
@@ -71,6 +81,9 @@ def parse(overrides: list[str]) -> tuple[list[str], list[str], str | None]:
 
 
 def run_ablations(overrides: list[str], echo=print) -> Path:
+    source = next((ov.partition("=")[2] for ov in overrides if ov.startswith("from=")), None)
+    if source is not None:
+        return tables_again(Path(source), overrides, echo)
     names, rest, doc = parse(overrides)
     configs = {n: compose(["method=vitar", f"variant={n}", *ABLATIONS[n], *rest])
                for n in names}  # every config checked before the first run starts
@@ -80,13 +93,42 @@ def run_ablations(overrides: list[str], echo=print) -> Path:
         rows[name] = json.loads(Path(run(cfg, echo=echo)).read_text())
     out = Path(next(iter(configs.values()))["output_dir"]) / "ablations.json"
     out.write_text(json.dumps(rows, indent=2, sort_keys=True))
+    return write_tables(out, rows, doc, echo)
+
+
+def tables_again(source: Path, overrides: list[str], echo=print) -> Path:
+    """The tables of finished ablations, from their ablations.json and run journals."""
+    extra = [ov for ov in overrides if not ov.startswith(("from=", "publish="))]
+    if extra:
+        raise UsageError(f"from= takes only publish= beside it, got {extra}")
+    if not source.is_file():
+        raise UsageError(f"from={source}: no such file (an ablations.json that "
+                         f"`harness ablations` wrote)")
+    doc = next((ov.partition("=")[2] for ov in overrides if ov.startswith("publish=")), None)
+    return write_tables(source, json.loads(source.read_text()), doc, echo)
+
+
+def write_tables(out: Path, rows: dict[str, dict], doc: str | None, echo=print) -> Path:
     table = format_table(rows)
+    if "full" in rows:
+        episodes = {name: _episodes(out.parent / s["run_name"]) for name, s in rows.items()}
+        means = {name: s["mean_success_rate"] for name, s in rows.items()}
+        table += ("\n\n## The paper's orderings on this port\n\n"
+                  + ordering_report(means, episodes))
     out.with_suffix(".md").write_text(table + "\n")
     echo(table)
     echo(f"ablations: {out}")
     if doc:
         echo(f"published: {publish(doc, 'ViTaR ablations', table)}")
     return out
+
+
+def _episodes(run_dir: Path) -> list[EpisodeRecord]:
+    journal = Journal(run_dir / "journal.jsonl")
+    try:
+        return journal.where(lambda r: True)
+    finally:
+        journal.close()
 
 
 def format_table(rows: dict[str, dict]) -> str:
