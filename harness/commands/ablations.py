@@ -105,10 +105,14 @@ def tables_again(source: Path, overrides: list[str], echo=print) -> Path:
         raise UsageError(f"from={source}: no such file (an ablations.json that "
                          f"`harness ablations` wrote)")
     doc = next((ov.partition("=")[2] for ov in overrides if ov.startswith("publish=")), None)
-    return write_tables(source, json.loads(source.read_text()), doc, echo)
+    rows = json.loads(source.read_text())
+    runs = ", ".join(f"`{s['run_name']}`" for s in rows.values())
+    return write_tables(source, rows, doc, echo,
+                        notes=f"Regenerated from the finished runs in `{source.parent}`: {runs}.")
 
 
-def write_tables(out: Path, rows: dict[str, dict], doc: str | None, echo=print) -> Path:
+def write_tables(out: Path, rows: dict[str, dict], doc: str | None, echo=print,
+                 notes: str = "") -> Path:
     table = format_table(rows)
     if "full" in rows:
         episodes = {name: _episodes(out.parent / s["run_name"]) for name, s in rows.items()}
@@ -119,7 +123,7 @@ def write_tables(out: Path, rows: dict[str, dict], doc: str | None, echo=print) 
     echo(table)
     echo(f"ablations: {out}")
     if doc:
-        echo(f"published: {publish(doc, 'ViTaR ablations', table)}")
+        echo(f"published: {publish(doc, 'ViTaR ablations', table, notes)}")
     return out
 
 
