@@ -45,11 +45,14 @@ def format_oracle_table(summary: dict) -> str:
     the decision points allow any selector, before one is trained) and the selector's own
     held-out diagnostics."""
     rows = ["| task | held-out groups | base fails | fixable share | oracle success | "
-            "breakage | positive coverage | best gain | Off.T1 |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "breakage | positive coverage | best gain | Off.T1 | base success | "
+            "chosen success | chosen fixes | chosen breaks |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for task, d in summary["diagnostics"].items():
         rows.append(f"| {task} | {int(d['groups'])} | {int(d['base_failures'])} | "
                     f"{_num(d['fixable_share'])} | {_num(d['oracle_success'])} | "
                     f"{_num(d['breakage'])} | {_num(d['positive_coverage'])} | "
-                    f"{_num(d['best_gain'])} | {_num(d['off_t1'])} |")
+                    f"{_num(d['best_gain'])} | {_num(d['off_t1'])} | "
+                    f"{_num(d['base_success'])} | {_num(d.get('chosen_success'))} | "
+                    f"{_num(d.get('chosen_fixes'))} | {_num(d.get('chosen_breaks'))} |")
     return "\n".join(rows)

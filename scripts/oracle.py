@@ -18,6 +18,8 @@ from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from harness.commands.config import compose
 from harness.commands.plan import plan_run
 from harness.kernel.catalog import METHODS
@@ -26,9 +28,14 @@ from harness.runtime.method import TrainContext
 from harness.runtime.rollout import RolloutConfig
 from methods.vitar import diagnostics
 from methods.vitar.dictionary import safety_bounds
+from methods.vitar.method import ViTaR
 
 
-def main(overrides: list[str]) -> None:
+def training_context(overrides: list[str]) -> tuple[dict, list[str], ViTaR, TrainContext,
+                                                    np.ndarray]:
+    """What `harness run method=vitar <overrides>` trains with, without running it: the
+    config, the tasks, the method, a training context on the run's dataset cache, and the
+    safety bounds."""
     cfg = compose(["method=vitar", *overrides])
     plan = plan_run(cfg)
     method = METHODS.get("vitar")(**plan.worker.method_config)
@@ -41,10 +48,14 @@ def main(overrides: list[str]) -> None:
                        run=lambda jobs: executors.run(plan.executor, rollouts, jobs,
                                                       plan.workers),
                        base=plan.worker.base, realism=plan.worker.realism)
-    bounds = safety_bounds(RolloutConfig(**ctx.rollout))
+    return cfg, plan.tasks, method, ctx, safety_bounds(RolloutConfig(**ctx.rollout))
+
+
+def main(overrides: list[str]) -> None:
+    _, tasks, method, ctx, bounds = training_context(overrides)
     print(f"{'task':15s} {'part':8s} {'groups':>6s} {'base':>5s} {'oracle':>6s} "
           f"{'fails':>5s} {'fixable':>7s} {'breaks':>6s}  dictionary / events")
-    for task in plan.tasks:
+    for task in tasks:
         t0 = time.perf_counter()
         residuals, names = method._dictionary(task, ctx, bounds)
         parts = dict(zip(("train", "held_out"), method._groups(task, ctx, residuals, names)))

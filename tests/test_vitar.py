@@ -240,6 +240,11 @@ def test_oracle_counts_fixable_base_failures_and_breakage_by_hand():
     assert o["oracle_success"] == pytest.approx(2 / 3)
     assert o["breakage"] == 0.5  # of the two residual branches where the base succeeds
     assert diagnostics.oracle(groups[2:])["fixable_share"] is None  # nothing to fix
+    # a selector choosing the fix in group 0, a dud in group 1 and breaking group 2
+    c = diagnostics.chosen(groups, np.array([1, 2, 2]))
+    assert c == {"chosen_success": pytest.approx(1 / 3), "chosen_fixes": 0.5,
+                 "chosen_breaks": 1.0}
+    assert diagnostics.chosen(groups, np.zeros(3))["chosen_success"] == pytest.approx(1 / 3)
 
 
 def test_branch_settings_are_checked_with_the_bad_value():

@@ -9,7 +9,9 @@ The oracle (`oracle`) judges the dictionary and the decision points before any s
 trained, from the branch outcomes alone: of the groups whose base branch fails, the share
 that some residual turns into a success (what a perfect selector could recover), and of the
 groups whose base branch succeeds, the share of residual branches that fail (what a wrong
-choice costs).
+choice costs). `chosen` is the trained selector's own choice read against the same
+branches: its success at those decision points, the base failures it fixes and the base
+successes it breaks - an offline preview, on training seeds, of what deployment gains.
 """
 
 from __future__ import annotations
@@ -77,3 +79,13 @@ def oracle(groups: list[BranchGroup]) -> dict[str, float | None]:
             "base_failures": float(fails),
             "fixable_share": float((fixed & ~base_ok).sum() / fails) if fails else None,
             "breakage": float(np.mean(broken)) if broken else None}
+
+
+def chosen(groups: list[BranchGroup], choices: np.ndarray) -> dict[str, float | None]:
+    """The selector's choice per group (0 = base) against the group's branches."""
+    base_ok = np.array([g.branches[BASE].success for g in groups], dtype=bool)
+    ok = np.array([g.branches[int(c)].success for g, c in zip(groups, choices)], dtype=bool)
+    fails, wins = int((~base_ok).sum()), int(base_ok.sum())
+    return {"chosen_success": float(ok.mean()) if len(groups) else None,
+            "chosen_fixes": float((ok & ~base_ok).sum() / fails) if fails else None,
+            "chosen_breaks": float((~ok & base_ok).sum() / wins) if wins else None}

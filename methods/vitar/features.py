@@ -1,10 +1,13 @@
 """The decision-time inputs: x_i (state), the candidate encoding, z_i (scale only).
 
-x_i = [m_i (unless w/o State), proprioception, instruction embedding, execution history,
-base-action encoding]. One function builds it from raw arrays, so branch groups (recorded
-at collection) and deployment (live observations) give the same vector. No camera features:
-the reference's perception already uses the cameras, and a CPU render per decision costs
-more than everything else here (README: "ViTaR here").
+x_i = [m_i (unless w/o State), proprioception, instruction embedding, execution progress
+(step / horizon), base-action encoding]. One function builds it from raw arrays, so branch
+groups (recorded at collection) and deployment (live observations) give the same vector.
+Whether an earlier decision chose a residual is not an input: every branch group sits on the
+base's own run, so it would be false in all training data, its weights never trained, and
+its value at deployment an arbitrary shift of every score after the first intervention.
+No camera features: the reference's perception already uses the cameras, and a CPU render
+per decision costs more than everything else here (README: "ViTaR here").
 """
 
 from __future__ import annotations
@@ -38,11 +41,11 @@ def base_action_encoding(chunk: np.ndarray, gripper_now: float, bounds: np.ndarr
 
 
 def state_vector(m: np.ndarray, proprio: np.ndarray, task: str, step: int, horizon: int,
-                 last_residual: bool, chunk: np.ndarray, gripper_now: float,
-                 bounds: np.ndarray, use_m: bool = True) -> np.ndarray:
+                 chunk: np.ndarray, gripper_now: float, bounds: np.ndarray,
+                 use_m: bool = True) -> np.ndarray:
     parts = [np.asarray(m, dtype=float)] if use_m else []
     parts += [np.asarray(proprio, dtype=float), instruction_embedding(task),
-              [step / max(1, horizon), float(last_residual)],
+              [step / max(1, horizon)],
               base_action_encoding(chunk, gripper_now, bounds)]
     return np.concatenate(parts).astype(np.float32)
 

@@ -36,9 +36,9 @@ from methods.vitar.dictionary import (
 )
 from methods.vitar.features import state_vector
 from methods.vitar.jobs import BaseChunksJob, BranchGroupJob
-from methods.vitar.policy import TaskPolicy
+from methods.vitar.policy import TaskPolicy, fit_policy
 from methods.vitar.targets import BASE
-from methods.vitar.train import evidence, task_data, train_egm, train_ram
+from methods.vitar.train import evidence, task_data
 
 GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
 HELD_OUT_ROLLOUTS = 500  # held-out groups' rollouts start here, apart from the training ones
@@ -65,6 +65,17 @@ def save_mlflow_model(module, path: Path) -> Path:
     mlflow.pytorch.save_model(module, str(path), serialization_format="pickle",
                               pip_requirements=["torch==2.13.0"])
     return path
+
+
+def branch_diagnostics(policy: TaskPolicy, groups: list) -> dict[str, Any]:
+    """A trained policy read against branch groups (held-out ones, or its own): EGM's orderings, the
+    selector's agreement and choices, the branch oracle and the groups' decision events."""
+    data = task_data(groups, policy.residuals, policy.bounds, policy.cfg)
+    ev = evidence(policy.egm, data.x, data.candidates)
+    choices = np.array([policy.choose(x.numpy())[0] for x in data.x])
+    return {**diagnostics.summarise(ev.effects, ev.gate, choices, data.targets),
+            **diagnostics.chosen(groups, choices), **diagnostics.oracle(groups),
+            "events": dict(Counter(g.decision.event for g in groups))}
 
 
 def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
@@ -174,14 +185,11 @@ class ViTaR(Method):
     def _train_task(self, task: str, ctx: TrainContext, train: list, held: list,
                     residuals: np.ndarray, names: list[str], bounds: np.ndarray
                     ) -> dict[str, Any]:
-        data = task_data(train, residuals, bounds, self.cfg)
-        egm, egm_curve = train_egm(data, self.cfg)
-        ram = train_ram(data, evidence(egm, data.x, data.candidates), self.cfg)
-        policy = TaskPolicy(self.cfg, residuals, names, bounds, data.candidates, egm,
-                            ram.selector, ram.scale)
+        policy, egm_curve, ram = fit_policy(train, residuals, names, bounds, self.cfg)
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
-        for label, module in (("egm", egm), ("selector", ram.selector), ("scale", ram.scale)):
+        modules = (("egm", policy.egm), ("selector", ram.selector), ("scale", ram.scale))
+        for label, module in modules:
             if module is not None:
                 ctx.log_artifact(save_mlflow_model(module, ctx.work_dir / "mlflow" / task /
                                                    label), f"models/{task}/{label}")
@@ -191,18 +199,10 @@ class ViTaR(Method):
         report = {"residuals": names, "train_groups": len(train)}
         for label, part in (("train", train), ("held_out", held)):
             if part:
-                report[label] = {**self._diagnose(policy, part, residuals, bounds),
-                                 **diagnostics.oracle(part),
-                                 "events": dict(Counter(g.decision.event for g in part))}
+                report[label] = branch_diagnostics(policy, part)
                 ctx.log_metrics({f"diag/{task}/{label}/{k}": v for k, v in report[label].items()
                                  if isinstance(v, float)}, None)
         return report
-
-    def _diagnose(self, policy: TaskPolicy, groups, residuals, bounds) -> dict[str, Any]:
-        data = task_data(groups, residuals, bounds, self.cfg)
-        ev = evidence(policy.egm, data.x, data.candidates)
-        choices = np.array([policy.choose(x.numpy())[0] for x in data.x])
-        return diagnostics.summarise(ev.effects, ev.gate, choices, data.targets)
 
     # ================================================================== deployment
     def _policy(self, task: str) -> TaskPolicy:
@@ -215,7 +215,7 @@ class ViTaR(Method):
 
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
         self._task, self._horizon = info.task, info.horizon
-        self._pending, self._delta, self._last_residual = 0, np.zeros(7), False
+        self._pending, self._delta = 0, np.zeros(7)
         # the contact events the branch groups were collected at (one detector for both);
         # None: the "touching" rule, which decides at every step
         self._events = (ContactEvents(decides_at=TASKS.get(info.task).decision_events)
@@ -231,10 +231,8 @@ class ViTaR(Method):
             return base_chunk
         policy = self._policy(self._task)
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
-                         self._last_residual, base_chunk, obs.robot.gripper_command,
-                         policy.bounds, self.cfg.use_m)
+                         base_chunk, obs.robot.gripper_command, policy.bounds, self.cfg.use_m)
         choice, _ = policy.choose(x)
-        self._last_residual = choice != BASE
         if choice == BASE:
             return base_chunk
         alpha = policy.gain(x, choice, lambda: obs.tactile.z)

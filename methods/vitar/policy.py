@@ -18,7 +18,16 @@ import torch
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.models import EGM, Scale, Selector
 from methods.vitar.targets import BASE
-from methods.vitar.train import Evidence, evidence, scale_input, selector_input
+from methods.vitar.train import (
+    RAM,
+    Evidence,
+    evidence,
+    scale_input,
+    selector_input,
+    task_data,
+    train_egm,
+    train_ram,
+)
 
 
 @dataclass
@@ -89,3 +98,14 @@ class TaskPolicy:
                 m.eval()
         return TaskPolicy(cfg, np.array(raw["residuals"]), raw["names"],
                           np.array(raw["bounds"]), cands, egm, selector, scale)
+
+
+def fit_policy(groups: list, residuals: np.ndarray, names: list[str], bounds: np.ndarray,
+               cfg: ViTaRConfig) -> tuple[TaskPolicy, list[float], RAM]:
+    """EGM, then RAM on EGM's evidence, from one task's training groups: the deployable
+    policy, EGM's loss curve and the RAM (with its curves)."""
+    data = task_data(groups, residuals, bounds, cfg)
+    egm, egm_curve = train_egm(data, cfg)
+    ram = train_ram(data, evidence(egm, data.x, data.candidates), cfg)
+    return (TaskPolicy(cfg, residuals, names, bounds, data.candidates, egm, ram.selector,
+                       ram.scale), egm_curve, ram)

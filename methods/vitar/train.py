@@ -49,8 +49,7 @@ def task_data(groups: list[BranchGroup], residuals: np.ndarray, bounds: np.ndarr
     for g in groups:
         d = g.decision
         xs.append(state_vector(np.array(d.m), np.array(d.proprio), g.task, d.step, d.horizon,
-                               False, np.array(d.base_chunk), d.gripper_command, bounds,
-                               cfg.use_m))
+                               np.array(d.base_chunk), d.gripper_command, bounds, cfg.use_m))
         zs.append(np.array(d.z, dtype=np.float32))
         tg.append(group_targets(g, cfg.score, restore_tolerance(cfg), restoration,
                                 gap_weight=cfg.egm_loss in ("gap", "restore"),
