@@ -80,6 +80,14 @@ def test_a_session_records_every_trial_resumes_after_a_kill_and_is_tracked(tmp_p
         assert r["verdict_by"] == "simulator" and r["success"] == r["simulator_success"]
         assert (r["note"] == "") == r["success"]
     assert (session / "trials.csv").read_text().count("\n") == 5
+    # a finished session publishes its table on resume, without running a trial again
+    doc = tmp_path / "docs" / "trials.md"
+    run_trials(TrialsConfig(resume=session.name, output_dir=str(tmp_path), publish=str(doc)),
+               echo=lambda *_: None)
+    text = doc.read_text()
+    assert f"Session `{session.name}`" in text and "expert - reference, paired" in text
+    assert "| wipe_board | " in text and " | 2/2 [" in text
+    assert len((session / "trials.jsonl").read_text().splitlines()) == 4
 
     from mlflow.tracking import MlflowClient
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from harness.commands.config import UsageError, check_names, compose
 from harness.commands.plan import plan_run
+from harness.commands.publish import publish
 from harness.commands.run import train_method
 from harness.kernel.catalog import METHODS, SIMS
 from harness.kernel.types import EpisodeRecord
@@ -58,6 +59,7 @@ class TrialsConfig:
     output_dir: str = "runs"
     tracking_uri: str | None = None
     resume: str | None = None  # a session name under output_dir
+    publish: str | None = None  # a Markdown file to write the session's table to, stamped
 
     def validate(self) -> None:
         if self.suite not in suite_names():
@@ -191,7 +193,8 @@ def run_trials(cfg: TrialsConfig, echo=print, verdict: Verdict | None = None) ->
             known = sorted(p.parent.name for p in out.glob("*/session.json"))
             raise UsageError(f"resume={cfg.resume!r}: no session there; sessions under {out}: "
                              f"{', '.join(known) or 'none'}")
-        cfg = TrialsConfig(**{**json.loads(saved.read_text()), "resume": cfg.resume})
+        cfg = TrialsConfig(**{**json.loads(saved.read_text()), "resume": cfg.resume,
+                              "publish": cfg.publish})
         tasks, trials = list(cfg.tasks or suite.tasks), cfg.trials or suite.episodes_per_task
     else:
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
@@ -230,6 +233,10 @@ def run_trials(cfg: TrialsConfig, echo=print, verdict: Verdict | None = None) ->
     _track(cfg, session, summary)
     echo(format_trials(summary))
     echo(f"trials: {session / 'trials.csv'}\nsummary: {path}")
+    if cfg.publish:
+        doc = publish(cfg.publish, f"{cfg.suite} trials", format_trials_markdown(summary),
+                      f"Session `{session.name}` under `{cfg.output_dir}`.")
+        echo(f"published: {doc}")
     return path
 
 
@@ -299,6 +306,29 @@ def format_trials(summary: dict) -> str:
                  for m in methods if per[m]["failure_notes"]}
         rows.append(f"{t:<{w}}{cells}  " + "; ".join(f"{m}: {n}" for m, n in notes.items()))
     return "\n".join([head, *rows])
+
+
+def format_trials_markdown(summary: dict) -> str:
+    """Markdown: per task each method's successes with the Wilson interval, and every later
+    method's paired difference from the first on the same starts."""
+    methods, base = summary["methods"], summary["methods"][0]
+    head = ("| task | " + " | ".join(methods) + " | "
+            + " | ".join(f"{m} - {base}, paired [95% CI]" for m in methods[1:]) + " |")
+    rows = [head, "|" + "---|" * (2 * len(methods))]
+    for t, per in summary["tasks"].items():
+        cells = [f"{per[m]['successes']}/{per[m]['trials']} [{per[m]['ci_low']:.2f}, "
+                 f"{per[m]['ci_high']:.2f}]" for m in methods]
+        for m in methods[1:]:
+            d = per[m].get("paired_vs_" + base)
+            cells.append("-" if d is None else f"{d['paired_difference']:+.2f} "
+                         f"[{d['paired_ci_low']:+.2f}, {d['paired_ci_high']:+.2f}]")
+        rows.append(f"| {t} | " + " | ".join(cells) + " |")
+    rates = {m: np.mean([per[m]["success_rate"] for per in summary["tasks"].values()])
+             for m in methods}
+    rows.append("| mean | " + " | ".join(f"{rates[m]:.3f}" for m in methods) + " | "
+                + " | ".join(f"{rates[m] - rates[base]:+.3f}" for m in methods[1:]) + " |")
+    return (f"{summary['suite']} trials on {summary['sim']}, seed {summary['seed']}, verdicts "
+            f"by {summary['verdict']}.\n\n" + "\n".join(rows))
 
 
 # `harness trials`: its config (validated before anything runs) and what runs it
