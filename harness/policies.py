@@ -103,14 +103,11 @@ class ScriptedPolicy(ChunkPolicy):
             self.grip = max(float(gripper_command), min(self.grip, self._grip_floor))
 
     @staticmethod
-    def settle_grip(gripper_command: float, grip: float, loosen: bool = False
-                    ) -> np.ndarray | None:
+    def settle_grip(gripper_command: float, grip: float) -> np.ndarray | None:
         """Grip before moving: while the command is wider than the script's grip (the
         pre-phase's light contact, or another policy's residual), the arm holds still and
-        the gripper closes towards it; with `loosen`, a tighter command is opened back to
-        the grip the same way. None once the command is at the grip."""
-        off = gripper_command - grip
-        if off > GRIP_SLACK or (loosen and -off > GRIP_SLACK):
+        the gripper closes towards it. None once the command is at the grip."""
+        if gripper_command - grip > GRIP_SLACK:
             return gripper_only(approach_gripper(gripper_command, grip))
         return None
 

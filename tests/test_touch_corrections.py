@@ -55,7 +55,8 @@ def test_grasp_classify_wrong_pad_is_fixed_by_one_chunk_towards_the_felt_class(s
 
 
 @pytest.mark.parametrize("task_name, seeds", [("lift_can", (1001, 1003, 1004, 1005)),
-                                              ("lift_bottle", (1000, 1001, 1002, 1005))])
+                                              ("lift_bottle", (1000, 1001, 1002, 1005)),
+                                              ("lift_bottle_physical", (1000, 1001, 1002))])
 def test_a_grip_too_loose_is_fixed_by_one_chunk_of_minus_gripper_at_the_grasp(sim, task_name,
                                                                                seeds):
     """Training seeds on which the reference's grip lets the object go; one chunk of a

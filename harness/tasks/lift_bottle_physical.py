@@ -19,6 +19,8 @@ well above the static m g / (2 mu) (about 4x is needed to keep the creep under 1
 step at a 1 cm/step lift), so "sized for the weight" means that measured margin here.
 What touch reveals here: the shear that comes before the slip. A grip sized for a nominal
 bottle lets a full one creep down the pads, visible on both gels before the drop.
+The bounded correction touch could make: at the grasp, one chunk of -gripper; the
+reference keeps the tighter grip through the lift (tests/test_touch_corrections.py).
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ class LiftHoldScript(ScriptedPolicy):
 
     privileged (expert): the bottle's weight sizes the grip; it tightens when it sees the
     bottle creep in the hand (slip growing).
-    reference: a grip sized for a nominal bottle, fixed; contact-blind.
+    reference: a grip sized for a nominal bottle; contact-blind. Like every reference that
+    holds an object, it keeps a grip made tighter by another policy (keep_tighter_grip).
     """
 
     def __init__(self, task: "LiftBottlePhysical", ep: Episode, sim: SimAdapter | None,
@@ -66,6 +69,7 @@ class LiftHoldScript(ScriptedPolicy):
         self.hold_q = task.grasp_pose(ep.params).q  # turned back to if anything turns it
 
     def update(self, obs: Observation) -> None:
+        self.keep_tighter_grip(obs.robot.gripper_command)  # open until the pads close
         if self.sim is None:
             return
         slip = self.task.slip(self.sim, self.ep)
@@ -74,8 +78,8 @@ class LiftHoldScript(ScriptedPolicy):
         self.last_slip = slip
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
-        grip = self.settle_grip(gripper_command, self.grip, loosen=True)
-        if grip is not None:  # close to the grip, then hold it (also against a residual)
+        grip = self.settle_grip(gripper_command, self.grip)
+        if grip is not None:  # close to the grip first
             return grip
         target = Pose([ee.p[0], ee.p[1], self.top], self.hold_q)
         d = move_towards(ee, target, 0.01, 0.1)
