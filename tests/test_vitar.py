@@ -230,6 +230,20 @@ def test_dictionary_keeps_both_signs_of_a_coordinate_the_base_moves_both_ways():
     np.testing.assert_allclose(d[1], [0, -0.0075, 0, 0, 0, 0, 0])
 
 
+def test_residual_scales_add_a_scaled_copy_of_every_direction_and_are_checked():
+    from methods.vitar.dictionary import at_scales
+
+    d = np.eye(7)[[0, 6]] * 0.25 * BOUNDS
+    rows, names = at_scales(d, ["+dx", "-gripper"], (1.0, 0.25))
+    assert names == ["+dx", "-gripper", "+dxx0.25", "-gripperx0.25"]
+    np.testing.assert_allclose(rows[2:], d * 0.25)
+    assert at_scales(d, ["+dx", "-gripper"], (1.0,))[1] == ["+dx", "-gripper"]
+    assert ViTaRConfig.from_dict({"residual_scales": [1.0, 0.25]}).residual_scales == (1.0, 0.25)
+    for bad in ([], [0.0], [1.0, 1.0], [1.5]):
+        with pytest.raises(ValueError, match="residual_scales"):
+            ViTaRConfig(residual_scales=tuple(bad))
+
+
 def test_oracle_counts_fixable_base_failures_and_breakage_by_hand():
     groups = [group([branch(0), branch(1, success=True), branch(2)], index=0),  # fixed
               group([branch(0), branch(1), branch(2)], index=1),  # no fix

@@ -82,6 +82,10 @@ class ViTaRConfig:
     # A residual's size per step as a fraction of the shared per-action safety bound
     # (0.03 m, 0.2 rad, 0.02 m of gripper): one global value, never tuned per task.
     residual_fraction: float = 0.25
+    # Each dictionary direction at these multiples of residual_fraction (the paper's
+    # multiscale bins as options): (1.0,) is the paper's dictionary; (1.0, 0.25) adds a
+    # fine copy of every direction (corrections of a few mm or degrees).
+    residual_scales: tuple[float, ...] = (1.0,)
     option_set: str = "structured"
     use_m: bool = True  # False: "w/o State"
     use_z: bool = True  # False: "w/o Tac"
@@ -114,6 +118,12 @@ class ViTaRConfig:
         if not 0 < self.residual_fraction <= 1:
             raise ValueError(f"vitar residual_fraction must be in (0, 1], got "
                              f"{self.residual_fraction}")
+        object.__setattr__(self, "residual_scales", tuple(float(v) for v in
+                                                          self.residual_scales))
+        if not self.residual_scales or not all(0 < v <= 1 for v in self.residual_scales) \
+                or len(set(self.residual_scales)) != len(self.residual_scales):
+            raise ValueError(f"vitar residual_scales must be distinct values in (0, 1], got "
+                             f"{list(self.residual_scales)}")
         if self.fixed_scale is not None and not 0 <= self.fixed_scale <= 1:
             raise ValueError(f"vitar fixed_scale must be in [0, 1] or null, got "
                              f"{self.fixed_scale}")

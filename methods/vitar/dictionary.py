@@ -63,3 +63,10 @@ def random_dictionary(size: int, fraction: float, bounds: np.ndarray,
     v = rng.normal(size=(size, 7))
     v *= fraction / np.linalg.norm(v, axis=1, keepdims=True)
     return v * bounds, [f"random{k}" for k in range(size)]
+
+
+def at_scales(deltas: np.ndarray, names: list[str], scales: tuple[float, ...]
+              ) -> tuple[np.ndarray, list[str]]:
+    """Every direction at each scale, scale by scale; (1.0,) leaves the dictionary as is."""
+    rows = np.concatenate([deltas * s for s in scales])
+    return rows, [n if s == 1.0 else f"{n}x{s:g}" for s in scales for n in names]

@@ -29,6 +29,7 @@ from harness.tasks import TASKS
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import (
+    at_scales,
     chunk_motion,
     random_dictionary,
     safety_bounds,
@@ -131,13 +132,15 @@ class ViTaR(Method):
                     ) -> tuple[np.ndarray, list[str]]:
         size, fraction = self.cfg.branches.residuals_per_group, self.cfg.residual_fraction
         if self.cfg.option_set == "random":
-            return random_dictionary(size, fraction, bounds, seed=ctx.seed)
+            return at_scales(*random_dictionary(size, fraction, bounds, seed=ctx.seed),
+                             self.cfg.residual_scales)
         jobs = [BaseChunksJob(task, train_seed(ctx.seed, i))
                 for i in range(self.cfg.training_episodes)]
         # results arrive in any order: sort by seed so the sums are bit-identical
         runs = sorted(ctx.run(jobs), key=lambda r: r["seed"])
         motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
-        return structured_dictionary(motions, size, fraction, bounds)
+        return at_scales(*structured_dictionary(motions, size, fraction, bounds),
+                         self.cfg.residual_scales)
 
     def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]
                 ) -> tuple[list, list]:
