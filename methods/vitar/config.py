@@ -148,4 +148,7 @@ class ViTaRConfig:
         return ViTaRConfig(**kwargs)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Plain YAML/JSON values (a tuple as a list, as a config file gives it back)."""
+        d = asdict(self)
+        d["residual_scales"] = list(self.residual_scales)
+        return d
