@@ -60,9 +60,6 @@ def parse(overrides: list[str]) -> tuple[list[str], list[str], str | None]:
     names, rest, doc = list(ABLATIONS), [], None
     for ov in overrides:
         key, _, value = ov.partition("=")
-        if key == "from":
-            raise UsageError("from= regenerates the tables of finished ablations and takes "
-                             "only publish= beside it")
         if key == "names":
             names = yaml.safe_load(value)
             if not isinstance(names, list):
@@ -105,7 +102,8 @@ def tables_again(source: Path, overrides: list[str], echo=print) -> Path:
         raise UsageError(f"from={source}: no such file (an ablations.json that "
                          f"`harness ablations` wrote)")
     doc = next((ov.partition("=")[2] for ov in overrides if ov.startswith("publish=")), None)
-    rows = json.loads(source.read_text())
+    saved = json.loads(source.read_text())  # keys sorted: back to the ablations' order
+    rows = {name: saved[name] for name in ABLATIONS if name in saved}
     runs = ", ".join(f"`{s['run_name']}`" for s in rows.values())
     return write_tables(source, rows, doc, echo,
                         notes=f"Regenerated from the finished runs in `{source.parent}`: {runs}.")
@@ -128,7 +126,11 @@ def write_tables(out: Path, rows: dict[str, dict], doc: str | None, echo=print,
 
 
 def _episodes(run_dir: Path) -> list[EpisodeRecord]:
-    journal = Journal(run_dir / "journal.jsonl")
+    path = run_dir / "journal.jsonl"
+    if not path.is_file():  # a Journal would start an empty one: say which run is missing
+        raise UsageError(f"{path}: no journal of the ablation run {run_dir.name!r} beside "
+                         f"its ablations.json")
+    journal = Journal(path)
     try:
         return journal.where(lambda r: True)
     finally:
