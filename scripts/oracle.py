@@ -5,9 +5,9 @@
 Collects (or reuses from the run's dataset cache) exactly the branch groups `harness run
 method=vitar` would train on, and prints, for the training and the held-out groups of each
 task, the share of base failures some residual fixes, what the best choice per group would
-reach, the breakage and the decision events. Nothing is trained and no evaluation seed is
-touched: this is the tool for judging a task's reference, its dictionary and its decision
-points before tuning anything else.
+reach, the breakage and the decision events, then the same per kind of decision event.
+Nothing is trained and no evaluation seed is touched: this is the tool for judging a task's
+reference, its dictionary and its decision points before tuning anything else.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ def training_context(overrides: list[str]) -> tuple[dict, list[str], ViTaR, Trai
 
 def main(overrides: list[str]) -> None:
     _, tasks, method, ctx, bounds = training_context(overrides)
+    fmt = lambda v: "  -  " if v is None else f"{v:5.2f}"  # noqa: E731
     print(f"{'task':15s} {'part':8s} {'groups':>6s} {'base':>5s} {'oracle':>6s} "
           f"{'fails':>5s} {'fixable':>7s} {'breaks':>6s}  dictionary / events")
     for task in tasks:
@@ -62,11 +63,14 @@ def main(overrides: list[str]) -> None:
         for label, groups in parts.items():
             o = diagnostics.oracle(groups)
             events = dict(Counter(g.decision.event for g in groups))
-            fmt = lambda v: "  -  " if v is None else f"{v:5.2f}"  # noqa: E731
             print(f"{task:15s} {label:8s} {len(groups):6d} {fmt(o['base_success'])} "
                   f"{fmt(o['oracle_success']):>6s} {int(o['base_failures']):5d} "
                   f"{fmt(o['fixable_share']):>7s} {fmt(o['breakage']):>6s}  "
                   f"{' '.join(names) if label == 'train' else events}")
+        # the same, per kind of decision event, both parts pooled
+        for kind, o in diagnostics.oracle_by_event(parts["train"] + parts["held_out"]).items():
+            print(f"{'':15s} {kind:12s} fails {int(o['base_failures']):3d}  fixable "
+                  f"{fmt(o['fixable_share'])}  breaks {fmt(o['breakage'])}")
         print(f"{'':15s} ({time.perf_counter() - t0:.0f} s)")
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -254,6 +256,12 @@ def test_oracle_counts_fixable_base_failures_and_breakage_by_hand():
     assert o["oracle_success"] == pytest.approx(2 / 3)
     assert o["breakage"] == 0.5  # of the two residual branches where the base succeeds
     assert diagnostics.oracle(groups[2:])["fixable_share"] is None  # nothing to fix
+    # per kind of event: the fix lies at a grasp, the shear point only costs
+    kinds = [replace(g, decision=replace(g.decision, event=e))
+             for g, e in zip(groups, ("grasp", "shear", "shear"))]
+    by = diagnostics.oracle_by_event(kinds)
+    assert by["grasp"]["fixable_share"] == 1.0 and by["shear"]["fixable_share"] == 0.0
+    assert by["shear"]["breakage"] == 0.5 and by["grasp"]["breakage"] is None
     # a selector choosing the fix in group 0, a dud in group 1 and breaking group 2
     c = diagnostics.chosen(groups, np.array([1, 2, 2]))
     assert c == {"chosen_success": pytest.approx(1 / 3), "chosen_fixes": 0.5,

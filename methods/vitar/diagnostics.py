@@ -81,6 +81,14 @@ def oracle(groups: list[BranchGroup]) -> dict[str, float | None]:
             "breakage": float(np.mean(broken)) if broken else None}
 
 
+def oracle_by_event(groups: list[BranchGroup]) -> dict[str, dict[str, float | None]]:
+    """The oracle of each kind of decision event on its own: where a task's corrections
+    exist, and which of its decision points only cost (training seeds: for choosing a
+    task's decision_events)."""
+    kinds = sorted({g.decision.event for g in groups})
+    return {k: oracle([g for g in groups if g.decision.event == k]) for k in kinds}
+
+
 def chosen(groups: list[BranchGroup], choices: np.ndarray) -> dict[str, float | None]:
     """The selector's choice per group (0 = base) against the group's branches."""
     base_ok = np.array([g.branches[BASE].success for g in groups], dtype=bool)
