@@ -232,7 +232,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             base=plan.worker.base, realism=plan.worker.realism,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
             log_curve=lambda name, values: tracker.log_curve(parent, name, values),
-            log_artifact=lambda p, where=None: tracker.log_path(parent, p, where))
+            log_artifact=lambda p, where=None: tracker.log_path(parent, p, where),
+            log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest))
         echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
         updates = method.learn(ctx)
         report = {"updates": updates, "report": getattr(method, "report", {})}

@@ -96,6 +96,8 @@ class Observation:
     contacts: dict[str, list[Contact]]  # raw engine contacts: privileged methods only, else {}
     _render: Callable[[str, int, int], np.ndarray] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    # the scene's bodies as a camera pose estimator sees them (harness.runtime.perception)
+    _objects: Callable[[], np.ndarray] | None = None
     # Both pads' tactile reading (harness.tactile.sensor.TactileReading): images, markers
     # and the descriptors m and z, each computed only when read.
     tactile: Any = None
@@ -106,6 +108,13 @@ class Observation:
         if self._render is None:
             raise RuntimeError("this observation was made without a renderer")
         return self._render(name, width, height)
+
+    def objects(self) -> np.ndarray:
+        """Every scene body's estimated pose (read it before the next step: it is made
+        when read, as the cameras are)."""
+        if self._objects is None:
+            raise RuntimeError("this observation was made without an object estimate")
+        return self._objects()
 
     def proprio(self) -> np.ndarray:
         r = self.robot

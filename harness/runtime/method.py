@@ -104,6 +104,8 @@ class TrainContext:
     log_metrics: Callable[[dict[str, float], int | None], None] = lambda m, step=None: None
     log_curve: Callable[[str, list[float]], None] = lambda name, values: None
     log_artifact: Callable[[Path, str | None], None] = lambda p, where=None: None
+    # a dataset the method trains on (path, name, digest): an MLflow input of the run
+    log_dataset: Callable[[Path, str, str], None] = lambda p, name, digest: None
 
     def identity(self) -> dict[str, Any]:
         """What makes rollouts of this context reproducible: dataset cache keys use it."""

@@ -19,6 +19,7 @@ from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, PADS, EpisodeRecord, Observation
 from harness.runtime.bases import BasePolicy
 from harness.runtime.method import EpisodeInfo, Method, Privileged
+from harness.runtime.perception import object_estimate
 from harness.tactile.gel import press_depth_mm
 from harness.tasks.base import Episode, Task
 
@@ -59,10 +60,11 @@ def observe(sim: SimAdapter, task: Task, ep: Episode, privileged: bool = False
     """What a policy sees now: proprioception (as perceived), the instruction, cameras on
     demand and both pads' tactile reading; raw engine contacts only if `privileged`."""
     s = sim.state()
-    return Observation(step=s.step - ep.handover_step, instruction=task.instruction,
-                       robot=sim.perceived_robot(),
+    step = s.step - ep.handover_step
+    return Observation(step=step, instruction=task.instruction, robot=sim.perceived_robot(),
                        contacts=engine_contacts(sim) if privileged else {},
-                       _render=sim.render, tactile=sim.tactile_reading())
+                       _render=sim.render, tactile=sim.tactile_reading(),
+                       _objects=lambda: object_estimate(sim, task.name, ep.seed, step))
 
 
 def engine_contacts(sim: SimAdapter) -> dict[str, list]:

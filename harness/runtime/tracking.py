@@ -169,6 +169,19 @@ class Tracker:
         else:
             self.client.log_artifact(run_id, str(path), where)
 
+    def log_dataset(self, run_id: str, path: Path, name: str, digest: str) -> None:
+        """A training dataset as the run's input (MLflow's Datasets), with its file."""
+        from mlflow.data.filesystem_dataset_source import FileSystemDatasetSource
+        from mlflow.data.meta_dataset import MetaDataset
+        from mlflow.entities import DatasetInput, InputTag
+
+        dataset = MetaDataset(FileSystemDatasetSource(str(Path(path).resolve())), name=name,
+                              digest=digest)
+        self.client.log_inputs(run_id, [DatasetInput(dataset._to_mlflow_entity(),
+                                                     [InputTag("mlflow.data.context",
+                                                               "training")])])
+        self.log_path(run_id, path, "datasets")
+
     def log_curve(self, run_id: str, name: str, values: list[float]) -> None:
         """A training curve in one batch: value k at step k."""
         import time

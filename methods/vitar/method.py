@@ -26,6 +26,7 @@ from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
 from harness.tasks import TASKS
+from methods.mlflow_models import save_mlflow_model
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import (
@@ -45,27 +46,6 @@ GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's 
 HELD_OUT_ROLLOUTS = 500  # held-out groups' rollouts start here, apart from the training ones
 MAX_ROLLOUTS = 500  # per part: a task whose base run has no decision point stops here
 COLLECTION = 2  # the version of the group collection below, part of the cache key
-
-
-def save_mlflow_model(module, path: Path) -> Path:
-    """A frozen network as an MLflow model directory (loadable with mlflow.pytorch)."""
-    import logging
-    import shutil
-
-    import mlflow.pytorch
-
-    # its pickle-format warning, six times a run, is about loading untrusted files: these
-    # are the run's own
-    logging.getLogger("mlflow.pytorch").setLevel(logging.ERROR)
-
-    if path.exists():
-        shutil.rmtree(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # pickle format: pt2 would need an example input per network; requirements given so
-    # MLflow does not spend seconds inferring them.
-    mlflow.pytorch.save_model(module, str(path), serialization_format="pickle",
-                              pip_requirements=["torch==2.13.0"])
-    return path
 
 
 def branch_diagnostics(policy: TaskPolicy, groups: list) -> dict[str, Any]:
