@@ -16,6 +16,8 @@
                                   trials=20 verdict=simulator|operator resume=<session>)
     harness gallery [KEY=VALUE]   head-camera start and expert success, every task and sim
                                   (sims=[...] tasks=[...] output=docs/task_gallery.png)
+    harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
+                                  (host=127.0.0.1 port=8777 (0: free) sim=pybullet realism=)
 
 Every command's arguments are Hydra overrides of its config. Any bad value exits with
 status 2 and a message naming it and what is valid, before anything is written.
@@ -36,9 +38,11 @@ from harness.commands.config import (
     group_options,
 )
 
-# The report commands: each module has CONFIG (a dataclass with validate()) and RUN.
+# The commands configured by one dataclass (the reports, the base server): each module has
+# CONFIG (a dataclass with validate()) and RUN.
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
-           "trials": "harness.commands.trials", "gallery": "harness.commands.gallery"}
+           "trials": "harness.commands.trials", "gallery": "harness.commands.gallery",
+           "serve-base": "harness.commands.serve_base"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
                      "tracking.uri", "publish"}
 

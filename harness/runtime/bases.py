@@ -4,8 +4,8 @@ The paper's base is a frozen OpenVLA-OFT: it sees the cameras, proprioception an
 instruction, and emits a chunk of H delta_ee actions. No 7B model runs on this CPU, so the
 default base, `scripted`, is each task's contact-blind reference script (harness.tasks),
 whose imperfect perception is simulated from the scene through seeded error. Another base
-(a remote VLA server, a learned policy) is a class here with the same three calls, and a
-line in BASES.
+(a learned policy) is a class with the same three calls, and a line in BASES; `remote`
+(harness.runtime.remote) is one served by another process, a real VLA behind HTTP.
 
 A base sees the observation a real robot gives (no raw contacts). Only a base that declares
 itself `privileged` is handed the world at the start of an episode, to simulate its
@@ -77,3 +77,6 @@ class ScriptedReference(BasePolicy):
 
 
 BASES = Registry("base", {"scripted": "harness.runtime.bases:ScriptedReference"})
+# a base served over HTTP (a real VLA, or `harness serve-base`): harness.runtime.remote
+BASES.register("remote", "harness.runtime.remote:RemoteBase",
+               "harness.runtime.remote:RemoteSettings")

@@ -173,10 +173,12 @@ def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec
     progress = follow_base(sim, task, ep, base, cfg, step)
     obs = observe(sim, task, ep)
     saved = _fork(ep, base)  # the episode's and the base's state, restored with the engine
+    probe = base.fork()  # forks are closed after use: a remote base's are server sessions
     decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),
                         obs.tactile.z.tolist(), obs.proprio().tolist(),
-                        np.asarray(base.fork().act(obs), dtype=float).tolist(),
+                        np.asarray(probe.act(obs), dtype=float).tolist(),
                         float(sim.gripper_command), event)
+    probe.close()
     snap = sim.snapshot()
     before, touch = sim.state().pose_vector(), _touching(sim)
     group = BranchGroup(task.name, index, spec.seed, decision)
@@ -188,6 +190,8 @@ def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec
         ep_k, base_k = _fork(*saved)
         group.branches.append(_run_branch(sim, task, ep_k, base_k, k, delta, spec, budget,
                                           progress.steps, cfg, err, _touching(sim) == touch))
+        base_k.close()
+    saved[1].close()
     sim.release(snap)
     return group
 
