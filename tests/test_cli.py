@@ -38,7 +38,9 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
     ("method=vitar method.use_z=maybe", "method.use_z=maybe"),
     ("sim.engine.bogus=1", "unknown sim.engine (pybullet) setting 'sim.engine.bogus'; valid: "
                            "arm_position_gain, detailed_visuals"),
-    ("base=vla", "unknown base 'vla'; valid: scripted"),
+    ("base=vla", "unknown base 'vla'; valid: remote, scripted"),
+    ("base=remote base.timeout_s=-1", "base remote: remote timeout_s must be a positive number "
+                                      "of seconds, got -1.0"),
     ("realism.latency_s=-1", "realism latency_s must be >= 0, got -1.0"),
 ])
 def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, needle):
