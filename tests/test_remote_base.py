@@ -286,6 +286,13 @@ def test_a_malformed_chunk_is_an_error_saying_what_is_wrong(sim, reply, needle):
     assert needle in rec.error
 
 
+def test_a_nan_action_from_the_server_ends_the_episode_as_invalid_not_as_an_error(sim):
+    with StubBase(act_reply={"actions": [[float("nan")] * 7] * 8}) as stub:  # json: NaN
+        rec = run_episode(sim, TASKS.get("lift_can")(), FrozenReference(),
+                          RemoteBase(url=stub.url), 1_000_000)
+    assert rec.stop_reason == "invalid_action" and rec.unsafe and rec.error is None
+
+
 def test_a_server_of_another_protocol_version_is_refused(sim):
     with StubBase(health_reply={"name": "vla", "version": "9", "protocol": 2}) as stub:
         rec = run_episode(sim, TASKS.get("lift_can")(), FrozenReference(),

@@ -17,7 +17,8 @@
     harness gallery [KEY=VALUE]   head-camera start and expert success, every task and sim
                                   (sims=[...] tasks=[...] output=docs/task_gallery.png)
     harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
-                                  (host=127.0.0.1 port=8777 (0: free) sim=pybullet realism=)
+                                  (host=127.0.0.1 port=8777 or 0 for a free one,
+                                  sim=pybullet realism=suite|nominal|physical)
 
 Every command's arguments are Hydra overrides of its config. Any bad value exits with
 status 2 and a message naming it and what is valid, before anything is written.
