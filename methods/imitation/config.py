@@ -24,9 +24,9 @@ class ImitationConfig:
     tactile: bool = False  # tactile tokens (m, z) beside the visual and proprioceptive ones
     images: bool = False  # a small CNN over both cameras (the object estimate is always in)
     image_size: int = 64
-    steps: int = 3000  # gradient steps per task
+    steps: int = 3000  # gradient steps per task (0: the initialisation, for comparisons)
     batch_size: int = 64
-    lr: float = 3e-4
+    lr: float = 1e-3  # on lift_can demos: l1 0.145 after 400 steps, 0.19 with 3e-4
     weight_decay: float = 1e-4
     dropout: float = 0.1
     seed: int = 0
@@ -35,7 +35,10 @@ class ImitationConfig:
         if self.preset not in PRESETS:
             raise ValueError(f"{type(self).__name__}: preset {self.preset!r} is not one of: "
                              f"{', '.join(PRESETS)}")
-        for name in ("demos", "steps", "batch_size", "image_size"):
+        if int(self.steps) < 0:
+            raise ValueError(f"{type(self).__name__}: steps must be >= 0 (0: the "
+                             f"initialisation), got {self.steps}")
+        for name in ("demos", "batch_size", "image_size"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{type(self).__name__}: {name} must be >= 1, got "
                                  f"{getattr(self, name)}")

@@ -81,10 +81,11 @@ class ImitationMethod(Method):
                              f"models/{task}/policy")
             for name, curve in result["curves"].items():
                 ctx.log_curve(f"train/{task}/{name}", curve)
+            loss = result["curves"]["loss"]  # empty with steps=0 (the initialisation)
             self.report[task] = {"train_seconds": result["seconds"],
                                  "samples": result["samples"],
-                                 "first_loss": result["curves"]["loss"][0],
-                                 "last_loss": result["curves"]["loss"][-1]}
+                                 "first_loss": loss[0] if loss else None,
+                                 "last_loss": loss[-1] if loss else None}
         self.report["timing"] = {"collection_s": collection,
                                  "training_s": time.perf_counter() - t0}
         ctx.log_metrics({f"time/{k}": v for k, v in self.report["timing"].items()}, None)

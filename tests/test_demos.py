@@ -1,0 +1,102 @@
+"""Demonstrations (harness/runtime/demos.py) and the object estimate they record: the expert's
+own episodes, in robomimic's layout, cached, and nothing a camera could not see."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from harness.kernel.catalog import METHODS
+from harness.runtime import executors
+from harness.runtime.bases import ScriptedReference
+from harness.runtime.demos import collect_demos, load_demos
+from harness.runtime.method import TrainContext
+from harness.runtime.perception import object_estimate
+from harness.runtime.protocol import train_seed
+from harness.runtime.rollout import run_episode
+from harness.runtime.simulator import make_sim
+from harness.runtime.worker import WorkerSpec
+from harness.tasks import TASKS
+
+TASK = "lift_can"
+
+
+def context(tmp_path, jobs_seen: list) -> TrainContext:
+    spec = WorkerSpec(sim="pybullet", method=None)
+
+    def run(jobs):
+        jobs = list(jobs)
+        jobs_seen.extend(jobs)
+        return executors.run("serial", spec, jobs)
+
+    return TrainContext(sim="pybullet", engine={}, control_hz=20.0, rollout={}, tasks=(TASK,),
+                        seed=0, work_dir=tmp_path / "w", cache_dir=tmp_path / "c", run=run)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("demos")
+    jobs: list = []
+    ctx = context(tmp, jobs)
+    logged = []
+    ctx.log_dataset = lambda p, name, digest: logged.append((p, name, digest))
+    path = collect_demos(ctx, TASK, 2)
+    return ctx, path, jobs, logged
+
+
+def test_demonstrations_are_the_experts_own_successful_episodes(recorded):
+    _, path, _, _ = recorded
+    demos, meta = load_demos(path)
+    assert len(demos) == 2 and meta["env_args"]["task"] == TASK
+    sim = make_sim("pybullet")
+    try:
+        for d in demos:  # method=expert on the same seed: the same episode
+            rec = run_episode(sim, TASKS.get(TASK)(), METHODS.get("expert")(),
+                              ScriptedReference(), d["seed"])
+            assert rec.success and rec.steps == len(d["actions"])
+    finally:
+        sim.close()
+    assert [d["seed"] for d in demos] == meta["seeds_tried"][:2]
+    assert all(s == train_seed(0, 5000 + i) for i, s in enumerate(meta["seeds_tried"]))
+
+
+def test_the_file_has_robomimics_layout(recorded):
+    _, path, _, _ = recorded
+    with h5py.File(path, "r") as f:
+        assert list(f["mask/train"][()]) == [b"demo_0", b"demo_1"]
+        demo = f["data/demo_0"]
+        n = demo.attrs["num_samples"]
+        assert demo["actions"].shape == (n, 7) and demo["dones"][-1] == 1
+        obs = demo["obs"]
+        assert obs["robot0_eef_pos"].shape == (n, 3) and obs["robot0_eef_quat"].shape == (n, 4)
+        assert obs["tactile_m"].shape == (n, 21) and obs["tactile_z"].shape == (n, 45)
+        assert obs["agentview_image"].shape == (n, 64, 64, 3)
+        assert obs["agentview_image"].dtype == np.uint8
+        assert f["data"].attrs["total"] == sum(f[f"data/{k}"].attrs["num_samples"]
+                                               for k in ("demo_0", "demo_1"))
+
+
+def test_demonstrations_are_reused_not_recorded_again(recorded, tmp_path):
+    ctx, path, jobs, logged = recorded
+    before = len(jobs)
+    assert collect_demos(ctx, TASK, 2) == path and len(jobs) == before
+    assert [entry[1] for entry in logged] == [f"demos_{TASK}"] * 2  # an input of each run
+    assert collect_demos(ctx, TASK, 1) != path  # another count, another file
+    with pytest.raises(ValueError, match="count must be >= 1, got 0"):
+        collect_demos(ctx, TASK, 0)
+
+
+def test_the_object_estimate_is_seeded_per_step_and_close_to_the_truth():
+    sim = make_sim("pybullet")
+    try:
+        task = TASKS.get(TASK)()
+        task.reset(sim, 3)
+        a, b = object_estimate(sim, TASK, 3, 5), object_estimate(sim, TASK, 3, 5)
+        np.testing.assert_array_equal(a, b)  # a restored branch sees the same estimate
+        assert not np.array_equal(a, object_estimate(sim, TASK, 3, 6))  # fresh every step
+        can = sim.state().bodies["can"].pose
+        assert len(a) == 7 and np.linalg.norm(a[:3] - can.p) < 0.01
+        assert np.isclose(np.linalg.norm(a[3:]), 1.0) and a[6] >= 0
+    finally:
+        sim.close()
