@@ -56,3 +56,29 @@ def format_oracle_table(summary: dict) -> str:
                     f"{_num(d['base_success'])} | {_num(d.get('chosen_success'))} | "
                     f"{_num(d.get('chosen_fixes'))} | {_num(d.get('chosen_breaks'))} |")
     return "\n".join(rows)
+
+
+def format_methods_table(summaries: list[dict], paper: dict[str, tuple[float, ...]] | None = None,
+                         task_order: tuple[str, ...] | None = None) -> str:
+    """Markdown: one row per run (method and variant) with each task's successes and Wilson
+    interval, the mean, the unsafe/early-stop rate and the phases' wall times; then the
+    paper's rows, marked as reported there and not run here."""
+    tasks = list(task_order or summaries[0]["tasks"])
+    rows = ["| method | " + " | ".join(tasks) + " | mean | unsafe | train s | eval s |",
+            "|---" * (len(tasks) + 5) + "|"]
+    for s in summaries:
+        label = s["method"] + ("" if s["variant"] == "default" else f" ({s['variant']})")
+        cells = []
+        for t in tasks:
+            r = s["tasks"].get(t)
+            cells.append("-" if r is None else f"{r['successes']}/{r['episodes']} "
+                         f"[{r['success_ci_low']:.2f}, {r['success_ci_high']:.2f}]")
+        timing = s.get("timing", {})
+        train = timing.get("collection_s", 0.0) + timing.get("training_s", 0.0)
+        rows.append(f"| {label} | " + " | ".join(cells) + f" | {s['mean_success_rate']:.3f} | "
+                    f"{s['unsafe_rate']:.2f} | {train:.0f} | "
+                    f"{timing.get('evaluation_s', 0.0):.0f} |")
+    for name, values in (paper or {}).items():
+        rows.append(f"| {name} (paper, not run here) | " + " | ".join(f"{v:.2f}" for v in values)
+                    + f" | {sum(values) / len(values):.3f} | | | |")
+    return "\n".join(rows)

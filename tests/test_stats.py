@@ -69,3 +69,18 @@ def test_ablation_orderings_pair_by_task_and_seed_and_name_the_verdicts():
     assert "| contact / scale | wo_tac | 46.0% | 75.0% | +0.0 [+0.0, +0.0] | identical" in report
     with pytest.raises(ValueError, match="full method"):
         ordering_report({"wo_tac": 0.5}, {"wo_tac": full})
+
+
+def test_the_methods_table_has_each_runs_cells_and_the_papers_rows_marked():
+    from results.paper import MAIN_TABLE, TASK_ORDER
+    from results.tables import format_methods_table
+
+    task = {"successes": 3, "episodes": 4, "success_ci_low": 0.3, "success_ci_high": 0.95}
+    run = {"method": "act", "variant": "tactile=True", "tasks": {"lift_can": task},
+           "mean_success_rate": 0.75, "unsafe_rate": 0.25,
+           "timing": {"collection_s": 10.0, "training_s": 20.0, "evaluation_s": 5.0}}
+    lines = format_methods_table([run], {"ACT": MAIN_TABLE["ACT"]}, TASK_ORDER).splitlines()
+    assert lines[2].startswith("| act (tactile=True) | - | - | 3/4 [0.30, 0.95] | -")
+    assert lines[2].endswith("| 0.750 | 0.25 | 30 | 5 |")
+    assert lines[3].startswith("| ACT (paper, not run here) | 0.42 | 0.28 | 0.20 |")
+    assert "| 0.326 |" in lines[3]  # the paper's 32.6%

@@ -1,0 +1,43 @@
+"""Every method's run side by side, with the paper's reported rows (not run here).
+
+    python scripts/methods_table.py RUN_DIR [RUN_DIR ...] [--publish docs/results/baselines.md]
+
+RUN_DIR: a run folder (its summary.json) or the summary file itself. Each row: per task the
+successes with their Wilson interval, the mean, the unsafe/early-stop rate, and the wall
+time of training (collection included) and of evaluation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from harness.commands.publish import publish
+from results.paper import MAIN_TABLE, TASK_ORDER
+from results.tables import format_methods_table
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--publish", default=None)
+    args = ap.parse_args()
+    summaries = []
+    for run in args.runs:
+        path = Path(run) / "summary.json" if Path(run).is_dir() else Path(run)
+        if not path.exists():
+            raise SystemExit(f"no summary at {path}: give a run folder or its summary.json")
+        summaries.append(json.loads(path.read_text()))
+    sims = sorted({s["sim"] for s in summaries})
+    table = format_methods_table(summaries, MAIN_TABLE, TASK_ORDER)
+    print(table)
+    if args.publish:
+        notes = (f"Simulator(s): {', '.join(sims)}; runs: "
+                 + ", ".join(f"`{s['run_name']}`" for s in summaries)
+                 + ". Rows marked (paper, not run here) are the paper's Table 1.")
+        print(f"published: {publish(args.publish, 'Methods on univtac', table, notes)}")
+
+
+if __name__ == "__main__":
+    main()
