@@ -232,3 +232,26 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert "eval/lift_can/paired_difference" in parent.data.metrics
     models = [a.path for a in client.list_artifacts(parent.info.run_id, "models/lift_can/egm")]
     assert "models/lift_can/egm/MLmodel" in models
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["act", "tactile_vla"])
+def test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked(tmp_path, method):
+    out = tmp_path / "out"
+    res = harness("run", f"method={method}", "tasks=[lift_can]", "episodes=2", "executor=serial",
+                  "method.demos=2", "method.steps=20", f"output_dir={out}", "run_name=a",
+                  cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "a" / "summary.json").read_text())
+    assert summary["tasks"]["lift_can"]["episodes"] == 2 and summary["num_errors"] == 0
+    assert len(list((out / "datasets").glob("demos_lift_can_*.hdf5"))) == 1
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    parent = client.get_run(summary["mlflow"]["parent_run_id"])
+    [dataset] = [d.dataset for d in parent.inputs.dataset_inputs]
+    assert dataset.name == "demos_lift_can"  # the demonstrations are the run's input
+    assert client.get_metric_history(parent.info.run_id, "train/lift_can/l1")
+    models = [a.path for a in client.list_artifacts(parent.info.run_id, "models/lift_can/policy")]
+    assert "models/lift_can/policy/MLmodel" in models

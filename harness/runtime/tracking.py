@@ -171,12 +171,16 @@ class Tracker:
 
     def log_dataset(self, run_id: str, path: Path, name: str, digest: str) -> None:
         """A training dataset as the run's input (MLflow's Datasets), with its file."""
-        from mlflow.data.filesystem_dataset_source import FileSystemDatasetSource
+        import warnings
+
+        from mlflow.data.dataset_source_registry import resolve_dataset_source
         from mlflow.data.meta_dataset import MetaDataset
         from mlflow.entities import DatasetInput, InputTag
 
-        dataset = MetaDataset(FileSystemDatasetSource(str(Path(path).resolve())), name=name,
-                              digest=digest)
+        with warnings.catch_warnings():  # "can be interpreted in multiple ways": a local file
+            warnings.simplefilter("ignore")
+            source = resolve_dataset_source(str(Path(path).resolve()))
+        dataset = MetaDataset(source, name=name, digest=digest)
         self.client.log_inputs(run_id, [DatasetInput(dataset._to_mlflow_entity(),
                                                      [InputTag("mlflow.data.context",
                                                                "training")])])
