@@ -16,9 +16,15 @@ entries, the same normalised norm, random 7D directions.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from harness.runtime.method import TrainContext
+from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
+from methods.vitar.config import ViTaRConfig
+from methods.vitar.jobs import BaseChunksJob
 
 COORDINATES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
 
@@ -70,3 +76,25 @@ def at_scales(deltas: np.ndarray, names: list[str], scales: tuple[float, ...]
     """Every direction at each scale, scale by scale; (1.0,) leaves the dictionary as is."""
     rows = np.concatenate([deltas * s for s in scales])
     return rows, [n if s == 1.0 else f"{n}x{s:g}" for s in scales for n in names]
+
+
+def base_runs(task: str, ctx: TrainContext, episodes: int) -> list[dict[str, Any]]:
+    """The base's chunks on training seeds 0 .. episodes - 1, through the context's
+    workers, in seed order (results arrive in any order: sorted, the sums over them are
+    bit-identical)."""
+    jobs = [BaseChunksJob(task, train_seed(ctx.seed, i)) for i in range(episodes)]
+    return sorted(ctx.run(jobs), key=lambda r: r["seed"])
+
+
+def task_dictionary(cfg: ViTaRConfig, runs: list[dict[str, Any]], bounds: np.ndarray,
+                    seed: int) -> tuple[np.ndarray, list[str]]:
+    """R for one task as `cfg` asks: structured from the base's `runs` (base_runs), or the
+    matched random set (which reads no run), at cfg.residual_scales. The one definition
+    of the option set, shared by ViTaR and the baselines over its interface (methods/rl)."""
+    size, fraction = cfg.branches.residuals_per_group, cfg.residual_fraction
+    if cfg.option_set == "random":
+        return at_scales(*random_dictionary(size, fraction, bounds, seed=seed),
+                         cfg.residual_scales)
+    motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
+    return at_scales(*structured_dictionary(motions, size, fraction, bounds),
+                     cfg.residual_scales)

@@ -3,11 +3,20 @@ them (harness.runtime.jobs), on the run's simulator and base."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from harness.runtime.branches import BranchGroup, GroupSpec, base_chunks, collect_groups
 from harness.runtime.jobs import Job, WorkerContext
+from harness.runtime.method import TrainContext
+from methods.vitar.config import ViTaRConfig
+
+COLLECTION = 2  # the version of the group collection, part of the cache key
 
 
 @dataclass(frozen=True)
@@ -31,3 +40,18 @@ class BranchGroupJob(Job):
     def run(self, ctx: WorkerContext) -> list[BranchGroup]:
         return collect_groups(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
                               ctx.rollout)
+
+
+def groups_cache(task: str, ctx: TrainContext, cfg: ViTaRConfig, residuals: np.ndarray
+                 ) -> tuple[Path, str]:
+    """Where one task's branch groups are cached, and the key (JSON) naming everything that
+    made them: a second run with the same settings finds them there."""
+    b = cfg.branches
+    key = json.dumps({**ctx.identity(), "task": task, "collection": COLLECTION,
+                      "n": [b.groups, b.held_out_groups],
+                      "residuals": np.round(residuals, 12).tolist(),
+                      "decisions": [b.decision_rule, b.decisions_per_episode],
+                      "branches": [b.intervention_chunks, b.continuation_chunks,
+                                   b.max_chunks]}, sort_keys=True)
+    digest = hashlib.sha1(key.encode()).hexdigest()[:12]
+    return ctx.cache_dir / f"branches_{task}_{digest}.json", key

@@ -10,7 +10,6 @@ added, scaled, to every action of one chunk.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from collections import Counter
@@ -28,15 +27,9 @@ from harness.runtime.rollout import RolloutConfig
 from harness.tasks import TASKS
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
-from methods.vitar.dictionary import (
-    at_scales,
-    chunk_motion,
-    random_dictionary,
-    safety_bounds,
-    structured_dictionary,
-)
+from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary
 from methods.vitar.features import state_vector
-from methods.vitar.jobs import BaseChunksJob, BranchGroupJob
+from methods.vitar.jobs import BranchGroupJob, groups_cache
 from methods.vitar.policy import TaskPolicy, fit_policy
 from methods.vitar.targets import BASE
 from methods.vitar.train import evidence, task_data
@@ -44,7 +37,6 @@ from methods.vitar.train import evidence, task_data
 GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
 HELD_OUT_ROLLOUTS = 500  # held-out groups' rollouts start here, apart from the training ones
 MAX_ROLLOUTS = 500  # per part: a task whose base run has no decision point stops here
-COLLECTION = 2  # the version of the group collection below, part of the cache key
 
 
 def save_mlflow_model(module, path: Path) -> Path:
@@ -130,17 +122,9 @@ class ViTaR(Method):
 
     def _dictionary(self, task: str, ctx: TrainContext, bounds: np.ndarray
                     ) -> tuple[np.ndarray, list[str]]:
-        size, fraction = self.cfg.branches.residuals_per_group, self.cfg.residual_fraction
-        if self.cfg.option_set == "random":
-            return at_scales(*random_dictionary(size, fraction, bounds, seed=ctx.seed),
-                             self.cfg.residual_scales)
-        jobs = [BaseChunksJob(task, train_seed(ctx.seed, i))
-                for i in range(self.cfg.training_episodes)]
-        # results arrive in any order: sort by seed so the sums are bit-identical
-        runs = sorted(ctx.run(jobs), key=lambda r: r["seed"])
-        motions = [chunk_motion(np.array(c), g) for run in runs for c, g in run["chunks"]]
-        return at_scales(*structured_dictionary(motions, size, fraction, bounds),
-                         self.cfg.residual_scales)
+        runs = ([] if self.cfg.option_set == "random"
+                else base_runs(task, ctx, self.cfg.training_episodes))
+        return task_dictionary(self.cfg, runs, bounds, ctx.seed)
 
     def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]
                 ) -> tuple[list, list]:
@@ -148,13 +132,7 @@ class ViTaR(Method):
         HELD_OUT_ROLLOUTS, ... (never the same rollout), each rollout giving up to
         decisions_per_episode groups; rollouts are added until each part is full."""
         b = self.cfg.branches
-        key = json.dumps({**ctx.identity(), "task": task, "collection": COLLECTION,
-                          "n": [b.groups, b.held_out_groups],
-                          "residuals": np.round(residuals, 12).tolist(),
-                          "decisions": [b.decision_rule, b.decisions_per_episode],
-                          "branches": [b.intervention_chunks, b.continuation_chunks,
-                                       b.max_chunks]}, sort_keys=True)
-        path = ctx.cache_dir / f"branches_{task}_{hashlib.sha1(key.encode()).hexdigest()[:12]}.json"
+        path, key = groups_cache(task, ctx, self.cfg, residuals)
         if path.exists():  # the same groups exist: reuse them (and log which ones)
             groups, meta = load_groups(path)
             ctx.log_artifact(path, "branch_groups")

@@ -1,0 +1,243 @@
+"""`method=ppo_option` and `method=sac_residual`: direct RL over ViTaR's residual interface.
+
+learn() per task: the base's chunks on the dictionary's training seeds give ViTaR's
+residual dictionary (methods.vitar.dictionary, the same function ViTaR uses) and the
+budget rule's branch length; a DecisionEnv on the run's simulator, in this process, over
+training seeds; SB3 trains within the budget; the model (SB3 .zip) and its interface
+(dictionary, limits) are saved in the run's work_dir, where every evaluation worker loads
+them. act(): the same decision schedule as ViTaR (its detector, its events, its
+intervention length); at a decision, the policy's deterministic action from x_i, put in
+force for one intervention.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from threadpoolctl import threadpool_limits
+
+from harness.kernel.types import Observation
+from harness.runtime.bases import BASES
+from harness.runtime.branches import load_groups
+from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.protocol import train_seed
+from harness.runtime.rollout import RolloutConfig
+from harness.runtime.simulator import make_sim
+from harness.tasks import TASKS
+from methods.rl.config import PPOOptionConfig, RLConfig, SACResidualConfig, budget_rule
+from methods.rl.env import DecisionEnv
+from methods.rl.interface import (
+    DecisionSchedule,
+    OptionActions,
+    ResidualActions,
+    decision_vector,
+    residual_limit,
+)
+from methods.rl.training import EPISODE_WINDOW, deterministic_torch, train
+from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary
+from methods.vitar.jobs import groups_cache
+
+# Training starts: train_seed(run seed, START_OFFSET + i), apart from ViTaR's dictionary
+# seeds (0 ..) and group seeds (1000 ..); evaluation seeds are never training seeds.
+START_OFFSET = 10_000
+
+
+def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    out = []
+    for key in a:
+        if isinstance(a[key], dict):
+            out += _differences(a[key], b[key], f"{prefix}{key}.")
+        elif a[key] != b[key]:
+            out.append((f"{prefix}{key}", a[key]))
+    return out
+
+
+class RLBaseline(Method):
+    """What both baselines share; a subclass names its algorithm, its settings, its action
+    mapping and how its model is built."""
+
+    trains = True
+    settings: type[RLConfig] = RLConfig
+    algorithm: type[BaseAlgorithm]
+
+    def __init__(self, model_dir: str | None = None, **config: Any) -> None:
+        super().__init__(**config)
+        self.cfg = self.settings.from_dict(config)
+        self.model_dir = Path(model_dir) if model_dir else None
+        self._loaded: dict[str, tuple[BaseAlgorithm, Any, np.ndarray]] = {}
+        self.report: dict[str, Any] = {}
+
+    @classmethod
+    def variant_of(cls, config: dict[str, Any]) -> str | None:
+        ours = cls.settings.from_dict({k: v for k, v in config.items() if k != "model_dir"})
+        diffs = _differences(ours.to_dict(), cls.settings().to_dict())
+        return ",".join(f"{k}={v}" for k, v in diffs) or None
+
+    # ------------------------------------------------------------------ per algorithm
+    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> OptionActions | ResidualActions:
+        raise NotImplementedError
+
+    def build(self, env: DecisionEnv) -> BaseAlgorithm:
+        """The untrained model on `env`, seeded (the same seed: the same initialisation)."""
+        raise NotImplementedError
+
+    def log_interval(self) -> int:
+        """SB3's log_interval: PPO dumps (a curve point) after every update."""
+        return 1
+
+    # ================================================================== learning
+    def learn(self, ctx: TrainContext) -> dict[str, Any]:
+        rollout = RolloutConfig(**ctx.rollout)
+        bounds = safety_bounds(rollout)
+        deterministic_torch()
+        t0 = time.perf_counter()
+        # one BLAS thread, as in every worker: the same numbers as the evaluation's episodes
+        with threadpool_limits(1):
+            sim = make_sim(ctx.sim, ctx.control_hz, ctx.engine, ctx.realism)
+            base = BASES.get(ctx.base)()
+            try:
+                for task in ctx.tasks:
+                    self.report[task] = self._learn_task(task, ctx, sim, base, rollout, bounds)
+            finally:
+                base.close()
+                sim.close()
+        self.report["timing"] = {"training_s": time.perf_counter() - t0}
+        ctx.log_metrics({"time/training_s": self.report["timing"]["training_s"]}, None)
+        return {"model_dir": str(ctx.work_dir)}
+
+    def _learn_task(self, task: str, ctx: TrainContext, sim, base, rollout: RolloutConfig,
+                    bounds: np.ndarray) -> dict[str, Any]:
+        vitar = self.cfg.vitar
+        runs = base_runs(task, ctx, vitar.training_episodes)
+        residuals, names = task_dictionary(vitar, runs, bounds, ctx.seed)
+        episode_steps = float(np.mean([len(r["chunks"]) for r in runs]))
+        rule = budget_rule(vitar, len(residuals), rollout.chunk_size, episode_steps)
+        budget = rule if self.cfg.budget_steps is None else self.cfg.budget_steps
+        limit = residual_limit(vitar, bounds)
+        starts = [train_seed(ctx.seed, START_OFFSET + i) for i in range(self.cfg.starts)]
+        env = DecisionEnv(sim, TASKS.get(task)(), base, self.actions(residuals, limit), vitar,
+                          bounds, starts, rollout, self.cfg.unsafe_penalty)
+        model = self.build(env)
+        curves = train(model, env, budget, self.log_interval())
+
+        ctx.work_dir.mkdir(parents=True, exist_ok=True)
+        path = ctx.work_dir / f"{task}.zip"
+        model.save(path)
+        interface = ctx.work_dir / f"{task}.json"
+        interface.write_text(json.dumps({"task": task, "names": names,
+                                         "residuals": residuals.tolist(),
+                                         "limit": limit.tolist(), "bounds": bounds.tolist()}))
+        for p in (path, interface):
+            ctx.log_artifact(p, "models")
+        for name, values in curves.items():
+            ctx.log_curve(f"train/{task}/{name}", values)
+
+        eps = env.episodes
+        report = {"residuals": names, "rule_steps": rule, "budget_steps": budget,
+                  "base_episode_steps": episode_steps, "sim_steps": env.sim_steps,
+                  "episodes": len(eps), "decisions": sum(e["decisions"] for e in eps),
+                  "vitar_measured_steps": self._vitar_steps(task, ctx, residuals)}
+        if eps:
+            last = eps[-EPISODE_WINDOW:]
+            report["last_success_rate"] = float(np.mean([e["success"] for e in last]))
+            report["last_unsafe_rate"] = float(np.mean([e["unsafe"] for e in last]))
+        ctx.log_metrics({f"train/{task}/{k}": float(v) for k, v in report.items()
+                         if isinstance(v, (int, float))}, None)
+        return report
+
+    def _vitar_steps(self, task: str, ctx: TrainContext, residuals: np.ndarray) -> int | None:
+        """ViTaR's own branch steps for this task, if its groups are in the dataset cache
+        (for the record beside the rule: the budget never depends on the cache)."""
+        path, _ = groups_cache(task, ctx, self.cfg.vitar, residuals)
+        if not path.exists():
+            return None
+        groups, _ = load_groups(path)
+        return sum(b.steps for g in groups for b in g.branches)
+
+    # ================================================================== deployment
+    def _model(self, task: str) -> tuple[BaseAlgorithm, Any, np.ndarray]:
+        if task not in self._loaded:
+            if self.model_dir is None:
+                raise RuntimeError(f"{self.name} has no trained models: run learn() first "
+                                   f"(harness run method={self.name} does)")
+            saved = json.loads((self.model_dir / f"{task}.json").read_text())
+            deterministic_torch()
+            model = self.algorithm.load(self.model_dir / f"{task}.zip", device="cpu")
+            actions = self.actions(np.array(saved["residuals"]), np.array(saved["limit"]))
+            self._loaded[task] = (model, actions, np.array(saved["bounds"]))
+        return self._loaded[task]
+
+    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
+        self._task, self._horizon = info.task, info.horizon
+        self._schedule = DecisionSchedule(info.task, self.cfg.vitar)
+
+    def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
+        if self._schedule.due(obs.tactile.m):
+            model, actions, bounds = self._model(self._task)
+            x = decision_vector(obs, base_chunk, self._task, self._horizon, bounds,
+                                self.cfg.vitar.use_m)
+            action, _ = model.predict(x, deterministic=True)
+            delta = actions.residual(action)
+            if delta is not None:
+                self._schedule.start(delta, len(base_chunk))
+        return self._schedule.apply(base_chunk)
+
+
+class PPOOption(RLBaseline):
+    """PPO over {base} U R: Discrete(1 + K), k = dictionary option k at full scale."""
+
+    name = "ppo_option"
+    settings = PPOOptionConfig
+    algorithm = PPO
+    smoke_settings = {"budget_steps": 60, "n_steps": 4, "batch_size": 4, "n_epochs": 2,
+                      "width": 16, "vitar": {"training_episodes": 2}}
+
+    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> OptionActions:
+        return OptionActions(residuals)
+
+    def build(self, env: DecisionEnv) -> PPO:
+        c = self.cfg
+        return PPO("MlpPolicy", env, learning_rate=c.learning_rate, n_steps=c.n_steps,
+                   batch_size=c.batch_size, n_epochs=c.n_epochs, gamma=c.gamma,
+                   gae_lambda=c.gae_lambda, clip_range=c.clip_range, ent_coef=c.ent_coef,
+                   policy_kwargs={"net_arch": [c.width] * c.depth},
+                   stats_window_size=EPISODE_WINDOW, seed=c.seed, device="cpu", verbose=0)
+
+
+class SACResidual(RLBaseline):
+    """SAC over a bounded continuous residual, its mean action zero (the base) at the start."""
+
+    name = "sac_residual"
+    settings = SACResidualConfig
+    algorithm = SAC
+    smoke_settings = {"budget_steps": 60, "learning_starts": 2, "batch_size": 4,
+                      "width": 16, "vitar": {"training_episodes": 2}}
+
+    def log_interval(self) -> int:
+        """Off-policy, SB3 dumps every log_interval episodes."""
+        return self.cfg.log_interval
+
+    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> ResidualActions:
+        return ResidualActions(limit)
+
+    def build(self, env: DecisionEnv) -> SAC:
+        c = self.cfg
+        model = SAC("MlpPolicy", env, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
+                    learning_starts=c.learning_starts, batch_size=c.batch_size, tau=c.tau,
+                    gamma=c.gamma, train_freq=1, gradient_steps=c.gradient_steps,
+                    ent_coef=c.sb3_ent_coef(),
+                    policy_kwargs={"net_arch": [c.width] * c.depth},
+                    stats_window_size=EPISODE_WINDOW, seed=c.seed, device="cpu", verbose=0)
+        # a zero mean layer: the deterministic action tanh(0) = 0 for every input, i.e.
+        # the untrained policy is the base; gradients still reach the layer (through it)
+        with torch.no_grad():
+            model.actor.mu.weight.zero_()
+            model.actor.mu.bias.zero_()
+        return model
