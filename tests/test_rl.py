@@ -203,7 +203,7 @@ def test_settings_are_checked_and_name_the_bad_value():
 # ---------------------------------------------------------------------- training
 def _parameters(method, settings, task=TASK) -> dict:
     built = type(method)(**settings)
-    model, *_ = built._model(task)
+    model, *_ = built.loaded(task)
     return {k: v.clone() for k, v in model.policy.state_dict().items()}
 
 
@@ -232,7 +232,7 @@ def test_the_untrained_sac_is_the_reference(sim, tmp_path):
         assert sac.error is None, sac.error
         assert (sac.success, sac.stop_reason, sac.steps, sac.progress, sac.max_slip_m) == \
             (ref.success, ref.stop_reason, ref.steps, ref.progress, ref.max_slip_m)
-    model, *_ = METHODS.get("sac_residual")(**settings)._model(TASK)
+    model, *_ = METHODS.get("sac_residual")(**settings).loaded(TASK)
     x = np.random.default_rng(0).normal(size=(5, model.observation_space.shape[0]))
     assert np.array_equal(model.predict(x.astype(np.float32), deterministic=True)[0],
                           np.zeros((5, 7), dtype=np.float32))

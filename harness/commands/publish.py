@@ -16,8 +16,8 @@ def command_line() -> str:
     """The command line this process was started with (`harness ...`, or the benchmarks)."""
     prog = Path(sys.argv[0])
     args = " ".join(shlex.quote(a) for a in sys.argv[1:])
-    if prog.name == "run.py" and prog.parent.name == "benchmarks":
-        return f"python -m benchmarks.run {args}".strip()
+    if prog.parent.name == "benchmarks":  # python -m benchmarks.<module>
+        return f"python -m benchmarks.{prog.stem} {args}".strip()
     return f"harness {args}".strip()
 
 

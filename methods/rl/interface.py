@@ -23,6 +23,7 @@ from harness.runtime.events import ContactEvents
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks import TASKS
 from methods.vitar.config import ViTaRConfig
+from methods.vitar.dictionary import COORDINATES
 from methods.vitar.features import state_vector
 
 # x_i is not bounded by construction; measured on PyBullet its entries stay within +-6.
@@ -67,9 +68,15 @@ class DecisionSchedule:
 class OptionActions:
     """PPO-option's actions: the base (0) or one dictionary option at full scale."""
 
-    def __init__(self, residuals: np.ndarray) -> None:
+    def __init__(self, residuals: np.ndarray, names: list[str] | None = None) -> None:
         self.residuals = np.asarray(residuals, dtype=float)
+        self.names = ["base"] + list(names or [f"option{k}" for k in range(1, 1 + len(
+            self.residuals))])
         self.space = spaces.Discrete(1 + len(self.residuals))
+
+    def describe(self, action) -> str:
+        """What `action` chooses, by name (for diagnostics)."""
+        return self.names[int(np.asarray(action).reshape(-1)[0])]
 
     def residual(self, action) -> np.ndarray | None:
         """The residual d of `action`, or None for the base (no intervention)."""
@@ -94,6 +101,13 @@ class ResidualActions:
         if a.shape != (7,) or not np.all(np.isfinite(a)):
             raise ValueError(f"a residual action is 7 finite numbers, got {action!r}")
         return np.clip(a, -1.0, 1.0) * self.limit
+
+    def describe(self, action) -> str:
+        """Its largest coordinate, signed, where it reaches a tenth of the limit, else
+        "zero" (for diagnostics)."""
+        a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
+        j = int(np.argmax(np.abs(a)))
+        return "zero" if abs(a[j]) < 0.1 else ("+" if a[j] > 0 else "-") + COORDINATES[j]
 
 
 def residual_limit(cfg: ViTaRConfig, bounds: np.ndarray) -> np.ndarray:

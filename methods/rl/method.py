@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,7 @@ class RLBaseline(Method):
         self.model_dir = Path(model_dir) if model_dir else None
         self._loaded: dict[str, tuple[BaseAlgorithm, Any, np.ndarray]] = {}
         self.report: dict[str, Any] = {}
+        self.choices: Counter[str] = Counter()  # what deployment chose, for diagnostics
 
     @classmethod
     def variant_of(cls, config: dict[str, Any]) -> str | None:
@@ -81,7 +83,8 @@ class RLBaseline(Method):
         return ",".join(f"{k}={v}" for k, v in diffs) or None
 
     # ------------------------------------------------------------------ per algorithm
-    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> OptionActions | ResidualActions:
+    def actions(self, residuals: np.ndarray, limit: np.ndarray, names: list[str]
+                ) -> OptionActions | ResidualActions:
         raise NotImplementedError
 
     def build(self, env: DecisionEnv) -> BaseAlgorithm:
@@ -122,8 +125,8 @@ class RLBaseline(Method):
         budget = rule if self.cfg.budget_steps is None else self.cfg.budget_steps
         limit = residual_limit(vitar, bounds)
         starts = [train_seed(ctx.seed, START_OFFSET + i) for i in range(self.cfg.starts)]
-        env = DecisionEnv(sim, TASKS.get(task)(), base, self.actions(residuals, limit), vitar,
-                          bounds, starts, rollout, self.cfg.unsafe_penalty)
+        env = DecisionEnv(sim, TASKS.get(task)(), base, self.actions(residuals, limit, names),
+                          vitar, bounds, starts, rollout, self.cfg.unsafe_penalty)
         model = self.build(env)
         curves = train(model, env, budget, self.log_interval())
 
@@ -162,7 +165,7 @@ class RLBaseline(Method):
         return sum(b.steps for g in groups for b in g.branches)
 
     # ================================================================== deployment
-    def _model(self, task: str) -> tuple[BaseAlgorithm, Any, np.ndarray]:
+    def loaded(self, task: str) -> tuple[BaseAlgorithm, Any, np.ndarray]:
         if task not in self._loaded:
             if self.model_dir is None:
                 raise RuntimeError(f"{self.name} has no trained models: run learn() first "
@@ -170,7 +173,8 @@ class RLBaseline(Method):
             saved = json.loads((self.model_dir / f"{task}.json").read_text())
             deterministic_torch()
             model = self.algorithm.load(self.model_dir / f"{task}.zip", device="cpu")
-            actions = self.actions(np.array(saved["residuals"]), np.array(saved["limit"]))
+            actions = self.actions(np.array(saved["residuals"]), np.array(saved["limit"]),
+                                   saved["names"])
             self._loaded[task] = (model, actions, np.array(saved["bounds"]))
         return self._loaded[task]
 
@@ -180,10 +184,11 @@ class RLBaseline(Method):
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
         if self._schedule.due(obs.tactile.m):
-            model, actions, bounds = self._model(self._task)
+            model, actions, bounds = self.loaded(self._task)
             x = decision_vector(obs, base_chunk, self._task, self._horizon, bounds,
                                 self.cfg.vitar.use_m)
             action, _ = model.predict(x, deterministic=True)
+            self.choices[actions.describe(action)] += 1
             delta = actions.residual(action)
             if delta is not None:
                 self._schedule.start(delta, len(base_chunk))
@@ -199,8 +204,9 @@ class PPOOption(RLBaseline):
     smoke_settings = {"budget_steps": 60, "n_steps": 4, "batch_size": 4, "n_epochs": 2,
                       "width": 16, "vitar": {"training_episodes": 2}}
 
-    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> OptionActions:
-        return OptionActions(residuals)
+    def actions(self, residuals: np.ndarray, limit: np.ndarray, names: list[str]
+                ) -> OptionActions:
+        return OptionActions(residuals, names)
 
     def build(self, env: DecisionEnv) -> PPO:
         c = self.cfg
@@ -224,7 +230,8 @@ class SACResidual(RLBaseline):
         """Off-policy, SB3 dumps every log_interval episodes."""
         return self.cfg.log_interval
 
-    def actions(self, residuals: np.ndarray, limit: np.ndarray) -> ResidualActions:
+    def actions(self, residuals: np.ndarray, limit: np.ndarray, names: list[str]
+                ) -> ResidualActions:
         return ResidualActions(limit)
 
     def build(self, env: DecisionEnv) -> SAC:
