@@ -120,10 +120,15 @@ def test_an_episode_without_a_decision_point_is_one_transition(sim):
     assert not info["decided"] and info["sim_steps"] == 0 and info["stop_reason"] == "success"
 
 
-def test_step_needs_a_running_episode(sim):
+def test_step_needs_a_running_episode_and_starts_are_training_seeds(sim):
     env = env_with(sim, OptionActions(RESIDUALS))
     with pytest.raises(RuntimeError, match="reset"):
         env.step(0)
+    with pytest.raises(ValueError, match="training seeds only.*1000000"):
+        env.reset(options={"start": 1_000_000})
+    with pytest.raises(ValueError, match="evaluation seeds"):
+        DecisionEnv(sim, TASKS.get(TASK)(), ScriptedReference(), OptionActions(RESIDUALS),
+                    VITAR, BOUNDS, [5, 1_000_003])
 
 
 # ---------------------------------------------------------------------- the interface

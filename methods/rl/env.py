@@ -32,6 +32,7 @@ import numpy as np
 
 from harness.kernel.sim import SimAdapter
 from harness.runtime.bases import BasePolicy
+from harness.runtime.protocol import EVAL_SEED_BASE, is_eval_seed
 from harness.runtime.rollout import Progress, RolloutConfig, execute, observe, start_episode
 from harness.tasks.base import Task
 from methods.rl.interface import (
@@ -62,6 +63,7 @@ class DecisionEnv(gym.Env):
                  decides_at: tuple[str, ...] | None = None) -> None:
         if not len(starts):
             raise ValueError("DecisionEnv needs at least one training seed to start from")
+        self._check_training(starts)
         self.sim, self.task, self.base, self.actions = sim, task, base, actions
         self.cfg, self.bounds = cfg, np.asarray(bounds, dtype=float)
         self.starts = tuple(int(s) for s in starts)
@@ -82,6 +84,8 @@ class DecisionEnv(gym.Env):
         """A new episode; options={"start": s} starts on training seed s instead of a draw."""
         super().reset(seed=seed)
         start = (options or {}).get("start")
+        if start is not None:
+            self._check_training([start])
         self._start = int(start if start is not None
                           else self.starts[int(self.np_random.integers(len(self.starts)))])
         self._decisions = 0
@@ -109,6 +113,13 @@ class DecisionEnv(gym.Env):
         # "is_success": SB3 logs its rolling mean as rollout/success_rate
         info.update(stop_reason=stop, is_success=stop == "success")
         return x, reward, True, False, info
+
+    @staticmethod
+    def _check_training(seeds) -> None:
+        bad = [int(s) for s in seeds if is_eval_seed(int(s))]
+        if bad:
+            raise ValueError(f"DecisionEnv learns on training seeds only; {bad[:3]} are "
+                             f"evaluation seeds (>= {EVAL_SEED_BASE})")
 
     # ------------------------------------------------------------------ the episode
     def _advance(self, delta: np.ndarray | None) -> tuple[np.ndarray, str | None]:
