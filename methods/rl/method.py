@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import time
+from abc import abstractmethod
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -83,13 +84,14 @@ class RLBaseline(Method):
         return ",".join(f"{k}={v}" for k, v in diffs) or None
 
     # ------------------------------------------------------------------ per algorithm
+    @abstractmethod
     def actions(self, residuals: np.ndarray, limit: np.ndarray, names: list[str]
                 ) -> OptionActions | ResidualActions:
-        raise NotImplementedError
+        """The action mapping over this task's dictionary and residual limit."""
 
+    @abstractmethod
     def build(self, env: DecisionEnv) -> BaseAlgorithm:
         """The untrained model on `env`, seeded (the same seed: the same initialisation)."""
-        raise NotImplementedError
 
     def log_interval(self) -> int:
         """SB3's log_interval: PPO dumps (a curve point) after every update."""
