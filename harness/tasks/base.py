@@ -62,10 +62,7 @@ class Task(ABC):
     slip_limit: float = 0.05  # m; in-hand slip beyond this is unsafe (TASKS.md)
     # The contact events (harness.runtime.events) at which touch may change the outcome:
     # the decision points of branch collection and of a deployed ViTaR. Each task keeps
-    # the kinds where its touch-aware correction lies, chosen on training seeds with
-    # `scripts/oracle.py` (its per-event lines): a kind stays where the share of base
-    # failures some residual fixes there exceeds the share of residual branches that break
-    # a base success there; a kind where the base never fails goes (nothing to fix).
+    # the kinds where its touch-aware correction lies (chosen on training seeds).
     decision_events: tuple[str, ...] = ("grasp", "touch_onset", "touch_loss", "shear", "load")
 
     # -------------------------------------------------------------- hooks

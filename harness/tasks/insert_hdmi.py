@@ -53,9 +53,6 @@ class InsertHDMI(Insertion):
     horizon = 80
     slip_limit = 0.03
     spec = SPEC
-    # only the grasp: at the rim no residual frees a jammed plug (PyBullet training groups:
-    # 0 of 28 failures fixed, 53% of residual branches break a success; at the grasp 54% / 19%)
-    decision_events = ("grasp",)
     reference_hole_std = 0.001  # m: the socket is large and high-contrast in the image
     reference_pitch_std = np.deg2rad(1.0)  # the camera's estimate of the plug's tilt in hand
 

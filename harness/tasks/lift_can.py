@@ -117,9 +117,8 @@ class LiftCan(Task):
     horizon = 100
     held_object = "can"
     slip_limit = 0.05
-    # the grip is set at the grasp; it settles and slips as the can is lifted. Not the
-    # shear of the lift's load: the base never failed from one (PyBullet training groups)
-    decision_events = ("grasp", "touch_onset", "touch_loss")
+    # the grip is set at the grasp; it settles, loads and slips as the can is lifted
+    decision_events = ("grasp", "touch_onset", "shear", "touch_loss")
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {

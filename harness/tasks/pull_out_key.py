@@ -43,13 +43,11 @@ blocked by the plate and the pads slide up the bow: shear along the fingers on b
 while the key stays (the reference's failure, which the camera cannot see inside the
 lock); and while turning, the torque the lock resists with (pressure moving to opposite
 edges of the two pads) and the key lagging the hand in the pads' give.
-The bounded correction touch could make: at the grasp, where the pads feel how lightly
-they hold the bow, one chunk of -gripper, a firmer grip that keeps the key turning with the
-hand (less lag in the pads' give); the reference keeps that grip and turns and pulls on from
-there (tests/test_touch_corrections.py). A key pulled off its angle would need a turn of a
-few degrees, well below one chunk of the shared residual size (8 x 0.05 rad), which the
-reference's own yaw servo would also undo, and a blocked pull passes the slip limit within
-two steps: the grasp is this task's only decision point.
+The bounded correction touch could make: as the grip settles on the bow while the key
+turns (a touch-onset event), one chunk of +dz; the reference turns and pulls on from there
+(tests/test_touch_corrections.py). A key pulled off its angle would need a turn of a few
+degrees, well below one chunk of the shared residual size (8 x 0.05 rad), which the
+reference's own yaw servo would also undo: the main job shows no gain on this task.
 """
 
 from __future__ import annotations
@@ -239,10 +237,8 @@ class PullOutKey(Task):
     instruction = "turn the key and pull it out of the lock"
     horizon = 80
     held_object = "lock/key"
-    # the grip at the grasp. Not the settling on the bow while turning (PyBullet training
-    # groups: 21% of failures fixed, 35% of branches break a success; at the grasp 40% /
-    # 24%) nor a blocked pull, which shears the pads past the slip limit within two steps
-    decision_events = ("grasp",)
+    # the grip at the grasp and as it settles on the bow; a blocked pull shears the pads
+    decision_events = ("grasp", "touch_onset", "shear")
     slip_limit = 0.015
     expert_force = 10.0  # N per pad: the pads' couple on the bow, ~4x the lock's resistance
     expert_turn = 0.06  # rad per step (1.2 rad/s)

@@ -66,10 +66,8 @@ class PutBottle(Placing):
     name = "put_bottle"
     instruction = "put the bottle into the shelf"
     horizon = 120
-    # the grip at the grasp; the rim or the floor meeting the base shows as shear. Not the
-    # touch onset (PyBullet training groups: 20% of failures fixed, 48% of branches break
-    # a success; at the shear 42% / 11%)
-    decision_events = ("grasp", "shear")
+    # the grip at the grasp; the rim or the floor meeting the base shows as shear
+    decision_events = ("grasp", "touch_onset", "shear")
     place_tolerance = (0.01, 0.05)
     reference_shelf_std = 0.02  # m: the camera's estimate of the shelf's depth position
     # A rigid-body pinch of a cylinder creeps under load well above the static
