@@ -25,6 +25,7 @@ from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
 from methods.imitation.config import ACTConfig, ImitationConfig, TactileVLAConfig
 from methods.imitation.features import history, tokens
 from methods.mlflow_models import save_mlflow_model
+from methods.settings import variant_name
 
 
 @dataclass(frozen=True)
@@ -110,10 +111,7 @@ class ImitationMethod(Method):
     @classmethod
     def variant_of(cls, config: dict[str, Any]) -> str | None:
         """The settings that differ from the defaults, e.g. 'tactile=True,preset=small'."""
-        ours = CONFIGS[cls.kind].from_dict({k: v for k, v in config.items()
-                                            if k != "model_dir"}).to_dict()
-        default = CONFIGS[cls.kind]().to_dict()
-        return ",".join(f"{k}={v}" for k, v in sorted(ours.items()) if v != default[k]) or None
+        return variant_name(CONFIGS[cls.kind], config)
 
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
         self._task = info.task

@@ -43,22 +43,13 @@ from methods.rl.interface import (
     residual_limit,
 )
 from methods.rl.training import EPISODE_WINDOW, deterministic_torch, train
+from methods.settings import variant_name
 from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary
 from methods.vitar.jobs import groups_cache
 
 # Training starts: train_seed(run seed, START_OFFSET + i), apart from ViTaR's dictionary
 # seeds (0 ..) and group seeds (1000 ..); evaluation seeds are never training seeds.
 START_OFFSET = 10_000
-
-
-def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
-    out = []
-    for key in a:
-        if isinstance(a[key], dict):
-            out += _differences(a[key], b[key], f"{prefix}{key}.")
-        elif a[key] != b[key]:
-            out.append((f"{prefix}{key}", a[key]))
-    return out
 
 
 class RLBaseline(Method):
@@ -79,9 +70,7 @@ class RLBaseline(Method):
 
     @classmethod
     def variant_of(cls, config: dict[str, Any]) -> str | None:
-        ours = cls.settings.from_dict({k: v for k, v in config.items() if k != "model_dir"})
-        diffs = _differences(ours.to_dict(), cls.settings().to_dict())
-        return ",".join(f"{k}={v}" for k, v in diffs) or None
+        return variant_name(cls.settings, config)
 
     # ------------------------------------------------------------------ per algorithm
     @abstractmethod

@@ -26,6 +26,7 @@ from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
 from harness.tasks import TASKS
 from methods.mlflow_models import save_mlflow_model
+from methods.settings import variant_name
 from methods.vitar import diagnostics
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary
@@ -51,16 +52,6 @@ def branch_diagnostics(policy: TaskPolicy, groups: list) -> dict[str, Any]:
             "events": dict(Counter(g.decision.event for g in groups))}
 
 
-def _differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any]]:
-    out = []
-    for key in a:
-        if isinstance(a[key], dict):
-            out += _differences(a[key], b[key], f"{prefix}{key}.")
-        elif a[key] != b[key]:
-            out.append((f"{prefix}{key}", a[key]))
-    return out
-
-
 class ViTaR(Method):
     name = "vitar"
     trains = True
@@ -79,9 +70,7 @@ class ViTaR(Method):
     def variant_of(cls, config: dict[str, Any]) -> str | None:
         """A name for the settings that differ from the paper's defaults (the `variant`
         tag when the user gives none), e.g. 'ram=two_stage,use_z=False'."""
-        ours = ViTaRConfig.from_dict({k: v for k, v in config.items() if k != "model_dir"})
-        diffs = _differences(ours.to_dict(), ViTaRConfig().to_dict())
-        return ",".join(f"{k}={v}" for k, v in diffs) or None
+        return variant_name(ViTaRConfig, config)
 
     # ================================================================== learning
     def learn(self, ctx: TrainContext) -> dict[str, Any]:
