@@ -117,7 +117,8 @@ def test_list_names_everything_that_can_be_chosen(tmp_path):
     res = harness("list", cwd=tmp_path)
     assert res.returncode == 0
     assert "lift_can" in res.stdout and "reference" in res.stdout and "pybullet" in res.stdout
-    assert "bases:     scripted" in res.stdout
+    assert "bases:     remote, scripted" in res.stdout
+    assert "act, expert, ppo_option, reference, sac_residual, tactile_vla, vitar" in res.stdout
 
 
 def test_config_prints_every_default_from_its_one_source(tmp_path):
