@@ -22,6 +22,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--publish", default=None)
+    ap.add_argument("--notes", default="", help="a sentence for the page (how the runs ran)")
     args = ap.parse_args()
     summaries = []
     for run in args.runs:
@@ -35,7 +36,8 @@ def main() -> None:
     if args.publish:
         notes = (f"Simulator(s): {', '.join(sims)}; runs: "
                  + ", ".join(f"`{s['run_name']}`" for s in summaries)
-                 + ". Rows marked (paper, not run here) are the paper's Table 1.")
+                 + ". Rows marked (paper, not run here) are the paper's Table 1. "
+                 + args.notes)
         print(f"published: {publish(args.publish, 'Methods on univtac', table, notes)}")
 
 

@@ -18,6 +18,8 @@ def command_line() -> str:
     args = " ".join(shlex.quote(a) for a in sys.argv[1:])
     if prog.parent.name == "benchmarks":  # python -m benchmarks.<module>
         return f"python -m benchmarks.{prog.stem} {args}".strip()
+    if prog.parent.name == "scripts":  # python scripts/<name>.py
+        return f"python scripts/{prog.name} {args}".strip()
     return f"harness {args}".strip()
 
 
