@@ -10,13 +10,11 @@ sees the same estimate at the same step as the run it branched from.
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from harness.kernel.sim import SimAdapter
-from harness.tasks.base import TABLE
+from harness.tasks.base import TABLE, task_rng
 
 POSITION_STD = 0.002  # m
 ANGLE_STD = np.deg2rad(2.0)  # rad
@@ -24,8 +22,7 @@ ANGLE_STD = np.deg2rad(2.0)  # rad
 
 def object_estimate(sim: SimAdapter, task: str, seed: int, step: int) -> np.ndarray:
     """(7 n,) position and unit quaternion (w >= 0) of each of the n bodies, in name order."""
-    rng = np.random.default_rng([zlib.crc32(task.encode()), zlib.crc32(b"objects"),
-                                 int(seed), int(step)])
+    rng = task_rng(task, seed, "objects", step)
     bodies = sim.state().bodies
     parts = []
     for name in sorted(bodies):

@@ -32,11 +32,12 @@ TABLE = Body("table", (Shape(Box((0.45, 0.6, 0.02)), rgba=(0.55, 0.45, 0.35, 1.0
              Pose([0.45, 0.0, -0.02]), friction=1.0)
 
 
-def task_rng(task: str, seed: int, stream: str) -> np.random.Generator:
+def task_rng(task: str, seed: int, stream: str, *more: int) -> np.random.Generator:
     """Independent, named random streams per (task, seed): the reset and each policy's
-    perception noise never share draws, so changing one cannot shift another."""
+    perception noise never share draws, so changing one cannot shift another. `more`
+    (e.g. a step) splits a stream further, each part as independent."""
     return np.random.default_rng([zlib.crc32(task.encode()), zlib.crc32(stream.encode()),
-                                  int(seed)])
+                                  int(seed), *(int(m) for m in more)])
 
 
 @dataclass

@@ -125,7 +125,8 @@ class ImitationMethod(Method):
 
         model = self._model(self._task)
         self._seen.append(observation_record(obs, self._spec))
-        recent = self._seen[-history(self.cfg):]
+        del self._seen[:-history(self.cfg)]  # only the tactile history's steps are read back
+        recent = self._seen
         stacked = {k: np.stack([s[k] for s in recent]) for k in recent[0]}
         inputs = {k: torch.as_tensor(v[-1:], dtype=torch.float32)
                   for k, v in tokens(stacked, self.cfg).items()}
