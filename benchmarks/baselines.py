@@ -1,0 +1,89 @@
+"""The whole set of baselines on a suite, one run after the other, with each phase's wall time.
+One command, prints the figures:
+
+    python -m benchmarks.baselines output_dir=/tmp/set                 # univtac, pybullet
+    python -m benchmarks.baselines output_dir=/tmp/ms sim=maniskill tasks=[lift_can] episodes=10
+    python -m benchmarks.baselines output_dir=/tmp/set --with RUN_DIR ... \
+        --publish docs/results/baselines.md
+
+Every KEY=VALUE is a `harness run` override given to every run; `--methods` lists the runs,
+each a set of overrides (default: ACT, ACT + tactile, the Tactile-VLA-style policy,
+PPO-option, SAC-residual). The runs share output_dir, so the demonstrations are recorded
+once and the frozen reference's matched episodes are run once. `--with` adds finished runs
+(e.g. the reference and ViTaR) to the published table without re-running them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from harness.commands.config import compose
+from harness.commands.publish import publish
+from harness.commands.run import run
+from results.paper import MAIN_TABLE, TASK_ORDER
+from results.tables import format_methods_table
+
+BASELINES = ("method=act", "method=act method.tactile=true", "method=tactile_vla",
+             "method=ppo_option", "method=sac_residual")
+PHASES = ("collection_s", "training_s", "evaluation_s", "matched_reference_s")
+
+
+def timing_table(rows: list[tuple[str, dict, float]]) -> str:
+    """One row per run: its phases' seconds and its whole wall time; then the total."""
+    out = ["| run | " + " | ".join(p.removesuffix("_s") + " s" for p in PHASES) + " | wall s |",
+           "|---" * (len(PHASES) + 2) + "|"]
+    for label, timing, wall in rows:
+        out.append(f"| {label} | " + " | ".join(f"{timing.get(p, 0.0):.0f}" for p in PHASES)
+                   + f" | {wall:.0f} |")
+    total = sum(wall for *_, wall in rows)
+    out.append("| **all** | " + " | ".join(
+        f"{sum(t.get(p, 0.0) for _, t, _ in rows):.0f}" for p in PHASES)
+               + f" | **{total:.0f}** ({total / 3600:.2f} h) |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--methods", nargs="+", default=list(BASELINES),
+                    help="one quoted set of overrides per run")
+    ap.add_argument("--with", dest="with_runs", nargs="*", default=[],
+                    help="finished run folders to add to the table (not re-run)")
+    ap.add_argument("--publish", default=None)
+    ap.add_argument("--notes", default="", help="a sentence for the page (how it ran)")
+    args, overrides = ap.parse_known_args()
+    bad = [o for o in overrides if "=" not in o]
+    if bad:
+        raise SystemExit(f"not a KEY=VALUE override: {' '.join(bad)}")
+    # every run's config is checked before the first one starts (nothing half done)
+    configs = [(spec, compose(["suite=univtac", *overrides, *spec.split()]))
+               for spec in args.methods]
+    summaries, rows = [], []
+    for spec, cfg in configs:
+        t0 = time.perf_counter()
+        summary_path = run(cfg)
+        wall = time.perf_counter() - t0
+        summary = json.loads(Path(summary_path).read_text())
+        summaries.append(summary)
+        rows.append((spec, summary.get("timing", {}), wall))
+        print(f"{spec}: {wall:.0f} s wall, mean success {summary['mean_success_rate']:.3f}",
+              flush=True)
+    timing = timing_table(rows)
+    earlier = [json.loads((Path(r) / "summary.json").read_text()) for r in args.with_runs]
+    table = format_methods_table(earlier + summaries, MAIN_TABLE, TASK_ORDER)
+    print(table, timing, sep="\n\n")
+    if args.publish:
+        sims = sorted({s["sim"] for s in earlier + summaries})
+        notes = (f"Simulator(s): {', '.join(sims)}; overrides `{' '.join(overrides)}`; runs: "
+                 + ", ".join(f"`{s['run_name']}`" for s in earlier + summaries)
+                 + ". Rows marked (paper, not run here) are the paper's Table 1. Train s is "
+                   "collection (demonstrations, base runs) plus training. " + args.notes)
+        body = table + "\n\n## Wall time of the set, one run after the other\n\n" + timing
+        title = f"Methods on {summaries[0]['suite']}"
+        print(f"published: {publish(args.publish, title, body, notes)}")
+
+
+if __name__ == "__main__":
+    main()
