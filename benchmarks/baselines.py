@@ -1,4 +1,4 @@
-"""The whole set of baselines on a suite, one run after the other, with each phase's wall time.
+r"""The whole set of baselines on a suite, one run after the other, with each phase's wall time.
 One command, prints the figures:
 
     python -m benchmarks.baselines output_dir=/tmp/set                 # univtac, pybullet

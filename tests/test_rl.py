@@ -220,7 +220,9 @@ def test_the_same_seed_gives_the_same_model(name, tmp_path):
     assert all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
     assert any(not np.array_equal(a[k].numpy(), c[k].numpy()) for k in a)  # seed 1 differs
     report = m0.report[TASK]
-    assert report == m1.report[TASK]
+    wall = "train_seconds"  # a wall time, not a property of the model
+    assert {k: v for k, v in report.items() if k != wall} == \
+        {k: v for k, v in m1.report[TASK].items() if k != wall}
     # the budget is spent and then learning stops, at the first decision after it
     assert 60 <= report["sim_steps"] < 60 + TASKS.get(TASK).horizon
     assert report["rule_steps"] == budget_rule(VITAR, 6, 8, report["base_episode_steps"])

@@ -2,20 +2,23 @@
 
 learn() per task: the base's chunks on the dictionary's training seeds give ViTaR's
 residual dictionary (methods.vitar.dictionary, the same function ViTaR uses) and the
-budget rule's branch length; a DecisionEnv on the run's simulator, in this process, over
-training seeds; SB3 trains within the budget; the model (SB3 .zip) and its interface
-(dictionary, limits) are saved in the run's work_dir, where every evaluation worker loads
-them. act(): the same decision schedule as ViTaR (its detector, its events, its
+budget rule's branch length; then one RLTrainJob per task on the run's workers (a
+DecisionEnv on the worker's simulator and base, over training seeds; SB3 within the
+budget; one task per worker, as the imitation baselines train); the model (SB3 .zip) and
+its interface (dictionary, limits) are saved in the run's work_dir, where every evaluation
+worker loads them. act(): the same decision schedule as ViTaR (its detector, its events, its
 intervention length); at a decision, the policy's deterministic action from x_i, put in
 force for one intervention.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import time
 from abc import abstractmethod
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,16 +26,14 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
-from threadpoolctl import threadpool_limits
 
+from harness.kernel.catalog import METHODS
 from harness.kernel.types import Observation
-from harness.runtime.bases import BASES
 from harness.runtime.branches import load_groups
+from harness.runtime.jobs import Job, WorkerContext
 from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import RolloutConfig
-from harness.runtime.simulator import make_sim
-from harness.tasks import TASKS
 from methods.rl.config import PPOOptionConfig, RLConfig, SACResidualConfig, budget_rule
 from methods.rl.env import DecisionEnv
 from methods.rl.interface import (
@@ -50,6 +51,41 @@ from methods.vitar.jobs import groups_cache
 # Training starts: train_seed(run seed, START_OFFSET + i), apart from ViTaR's dictionary
 # seeds (0 ..) and group seeds (1000 ..); evaluation seeds are never training seeds.
 START_OFFSET = 10_000
+
+
+@dataclass(frozen=True)
+class RLTrainJob(Job):
+    """One task's model trained on a worker, on its simulator and base: a DecisionEnv over
+    training seeds `starts`, SB3 within `budget` simulator steps. Returns the model (SB3
+    .zip bytes), its curves, the steps spent, the training episodes and the seconds."""
+
+    method: str  # a registered RL baseline: its action mapping and model builder
+    config: dict[str, Any]
+    task: str
+    residuals: list[list[float]]
+    names: list[str]
+    limit: list[float]
+    bounds: list[list[float]]
+    budget: int
+    rule_steps: int
+    base_episode_steps: float
+    starts: list[int]
+
+    def run(self, ctx: WorkerContext) -> dict[str, Any]:
+        method = METHODS.get(self.method)(**self.config)
+        deterministic_torch()
+        t0 = time.perf_counter()
+        actions = method.actions(np.array(self.residuals), np.array(self.limit), self.names)
+        env = DecisionEnv(ctx.sim, ctx.task(self.task), ctx.base, actions, method.cfg.vitar,
+                          np.array(self.bounds), self.starts, ctx.rollout,
+                          method.cfg.unsafe_penalty)
+        model = method.build(env)
+        curves = train(model, env, self.budget, method.log_interval())
+        buf = io.BytesIO()
+        model.save(buf)
+        return {"task": self.task, "model": buf.getvalue(), "curves": curves,
+                "sim_steps": env.sim_steps, "episodes": env.episodes,
+                "seconds": time.perf_counter() - t0}
 
 
 class RLBaseline(Method):
@@ -90,59 +126,62 @@ class RLBaseline(Method):
     def learn(self, ctx: TrainContext) -> dict[str, Any]:
         rollout = RolloutConfig(**ctx.rollout)
         bounds = safety_bounds(rollout)
-        deterministic_torch()
         t0 = time.perf_counter()
-        # one BLAS thread, as in every worker: the same numbers as the evaluation's episodes
-        with threadpool_limits(1):
-            sim = make_sim(ctx.sim, ctx.control_hz, ctx.engine, ctx.realism)
-            base = BASES.get(ctx.base)()
-            try:
-                for task in ctx.tasks:
-                    self.report[task] = self._learn_task(task, ctx, sim, base, rollout, bounds)
-            finally:
-                base.close()
-                sim.close()
+        jobs = [self._train_job(task, ctx, rollout, bounds) for task in ctx.tasks]
+        # one task per worker; results in any order, handled in task order
+        results = {r["task"]: r for r in ctx.run(list(jobs))}
+        for job in jobs:
+            self.report[job.task] = self._keep(job, results[job.task], ctx)
         self.report["timing"] = {"training_s": time.perf_counter() - t0}
         ctx.log_metrics({"time/training_s": self.report["timing"]["training_s"]}, None)
         return {"model_dir": str(ctx.work_dir)}
 
-    def _learn_task(self, task: str, ctx: TrainContext, sim, base, rollout: RolloutConfig,
-                    bounds: np.ndarray) -> dict[str, Any]:
+    def _train_job(self, task: str, ctx: TrainContext, rollout: RolloutConfig,
+                   bounds: np.ndarray) -> RLTrainJob:
+        """This task's dictionary, residual limit and budget (from the base's runs on the
+        dictionary's training seeds), as a job that trains the model on a worker."""
         vitar = self.cfg.vitar
         runs = base_runs(task, ctx, vitar.training_episodes)
         residuals, names = task_dictionary(vitar, runs, bounds, ctx.seed)
         episode_steps = float(np.mean([len(r["chunks"]) for r in runs]))
         rule = budget_rule(vitar, len(residuals), rollout.chunk_size, episode_steps)
-        budget = rule if self.cfg.budget_steps is None else self.cfg.budget_steps
-        limit = residual_limit(vitar, bounds)
-        starts = [train_seed(ctx.seed, START_OFFSET + i) for i in range(self.cfg.starts)]
-        env = DecisionEnv(sim, TASKS.get(task)(), base, self.actions(residuals, limit, names),
-                          vitar, bounds, starts, rollout, self.cfg.unsafe_penalty)
-        model = self.build(env)
-        curves = train(model, env, budget, self.log_interval())
+        return RLTrainJob(method=self.name, config=self.config, task=task,
+                          residuals=residuals.tolist(), names=names,
+                          limit=residual_limit(vitar, bounds).tolist(),
+                          bounds=bounds.tolist(),
+                          budget=rule if self.cfg.budget_steps is None else self.cfg.budget_steps,
+                          rule_steps=rule, base_episode_steps=episode_steps,
+                          starts=[train_seed(ctx.seed, START_OFFSET + i)
+                                  for i in range(self.cfg.starts)])
 
+    def _keep(self, job: RLTrainJob, result: dict[str, Any], ctx: TrainContext
+              ) -> dict[str, Any]:
+        """Save and log one task's trained model, its interface and curves; its report."""
         ctx.work_dir.mkdir(parents=True, exist_ok=True)
-        path = ctx.work_dir / f"{task}.zip"
-        model.save(path)
-        interface = ctx.work_dir / f"{task}.json"
-        interface.write_text(json.dumps({"task": task, "names": names,
-                                         "residuals": residuals.tolist(),
-                                         "limit": limit.tolist(), "bounds": bounds.tolist()}))
+        path = ctx.work_dir / f"{job.task}.zip"
+        path.write_bytes(result["model"])
+        interface = ctx.work_dir / f"{job.task}.json"
+        interface.write_text(json.dumps({"task": job.task, "names": job.names,
+                                         "residuals": job.residuals, "limit": job.limit,
+                                         "bounds": job.bounds}))
         for p in (path, interface):
             ctx.log_artifact(p, "models")
-        for name, values in curves.items():
-            ctx.log_curve(f"train/{task}/{name}", values)
+        for name, values in result["curves"].items():
+            ctx.log_curve(f"train/{job.task}/{name}", values)
 
-        eps = env.episodes
-        report = {"residuals": names, "rule_steps": rule, "budget_steps": budget,
-                  "base_episode_steps": episode_steps, "sim_steps": env.sim_steps,
-                  "episodes": len(eps), "decisions": sum(e["decisions"] for e in eps),
-                  "vitar_measured_steps": self._vitar_steps(task, ctx, residuals)}
+        eps = result["episodes"]
+        report = {"residuals": job.names, "rule_steps": job.rule_steps,
+                  "budget_steps": job.budget, "base_episode_steps": job.base_episode_steps,
+                  "sim_steps": result["sim_steps"], "episodes": len(eps),
+                  "decisions": sum(e["decisions"] for e in eps),
+                  "train_seconds": result["seconds"],
+                  "vitar_measured_steps": self._vitar_steps(job.task, ctx,
+                                                            np.array(job.residuals))}
         if eps:
             last = eps[-EPISODE_WINDOW:]
             report["last_success_rate"] = float(np.mean([e["success"] for e in last]))
             report["last_unsafe_rate"] = float(np.mean([e["unsafe"] for e in last]))
-        ctx.log_metrics({f"train/{task}/{k}": float(v) for k, v in report.items()
+        ctx.log_metrics({f"train/{job.task}/{k}": float(v) for k, v in report.items()
                          if isinstance(v, (int, float))}, None)
         return report
 
