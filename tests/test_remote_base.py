@@ -24,7 +24,7 @@ from harness.runtime.bases import BASES, ScriptedReference
 from harness.runtime.branches import GroupSpec, collect_group
 from harness.runtime.method import Method
 from harness.runtime.protocol import load_realism
-from harness.runtime.remote import RemoteBase, RemoteSettings
+from harness.runtime.remote import HttpJson, RemoteBase, RemoteSettings
 from harness.runtime.remote_protocol import decode_observation, decode_png
 from harness.runtime.remote_server import RequestError, ScriptedBaseService
 from harness.runtime.rollout import RolloutConfig, observe, run_episode, start_episode
@@ -335,15 +335,25 @@ def test_serve_base_refuses_bad_values_before_serving(capsys):
 
 
 @pytest.mark.slow
-def test_harness_run_with_base_remote_exits_0(server, tmp_path):
+def open_sessions(url: str) -> int:
+    return HttpJson(RemoteSettings(url=url)).get("/health")["sessions"]
+
+
+@pytest.mark.parametrize("executor", ["serial", "processes"])
+def test_harness_run_with_base_remote_exits_0_and_closes_its_sessions(server, tmp_path,
+                                                                     executor):
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
     out = tmp_path / "out"
+    open_before = open_sessions(server)
     res = subprocess.run(
         [sys.executable, "-m", "harness", "run", "suite=univtac", "method=reference",
          "protocol=smoke", "tasks=[lift_can]", "base=remote", f"base.url={server}",
-         "executor=serial", f"output_dir={out}", "run_name=remote", "progress_bar=false"],
+         f"executor={executor}", "executor.workers=2", f"output_dir={out}",
+         "run_name=remote", "progress_bar=false"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     summary = json.loads((out / "remote" / "summary.json").read_text())
     assert summary["num_errors"] == 0 and summary["tasks"]["lift_can"]["episodes"] >= 1
+    # every worker closed its base's session when its pool shut down
+    assert open_sessions(server) == open_before

@@ -60,6 +60,9 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
                {k: b["tasks"][task][k] for k in COMPARED}
     assert _episodes(out / "killed" / "journal.jsonl") == _episodes(out / "clean" /
                                                                    "journal.jsonl")
+    # the evaluation time counts the killed session's finished task too
+    state = json.loads((out / "killed" / "run.json").read_text())
+    assert state["evaluation_s"] > a["wall_seconds_this_session"]
 
     from mlflow.tracking import MlflowClient
 

@@ -132,6 +132,10 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
         echo(f"resuming {run_name}: {len(wanted) - len(todo)} of {len(wanted)} episodes "
              f"already journaled")
 
+    # A resumed run's evaluation time is its sessions' sum: each session saves its own
+    # with every finished task (a killed session's unfinished task is not counted).
+    earlier_s = float(state.data.get("evaluation_s", 0.0))
+
     def log_finished_tasks() -> None:
         for t in plan.tasks:
             recs = journal.for_task(t)
@@ -139,6 +143,7 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
                 stats = summarise(recs)
                 state.data["children"][t] = tracker.log_task(exp_id, parent, run_name, t,
                                                              stats, recs, tags, cfg)
+                state.data["evaluation_s"] = earlier_s + time.perf_counter() - t0
                 state.save()
 
     t0 = time.perf_counter()
@@ -162,8 +167,10 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     journal.close()
 
     summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
+    state.data["evaluation_s"] = earlier_s + wall
+    state.save()
     if timing:  # a learned method: its wall time split, and the paired reference cohort
-        timing["evaluation_s"] = wall
+        timing["evaluation_s"] = state.data["evaluation_s"]
         t_ref = time.perf_counter()
         summary["matched"] = compare_with_reference(plan, wanted, journal,
                                                     output_dir / "datasets", echo)

@@ -9,6 +9,7 @@ episode starts from a freshly built engine.
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.util as mp_util
 import os
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -26,6 +27,9 @@ _WORKER: Worker | None = None
 def _init_worker(spec: WorkerSpec) -> None:
     global _WORKER
     _WORKER = Worker(spec)
+    # A pool's worker exits without atexit hooks; multiprocessing's finalizers do run, and
+    # close the engine and the base (a remote base's server session with it).
+    mp_util.Finalize(None, _WORKER.close, exitpriority=10)
 
 
 def _run_in_worker(job: Job) -> Any:
