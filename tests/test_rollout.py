@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from harness.runtime.bases import BasePolicy, ScriptedReference
+from harness.runtime.expert import ScriptedExpert
 from harness.runtime.method import Method
 from harness.runtime.rollout import RolloutConfig, clip_action, run_episode
 from harness.runtime.simulator import make_sim
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks.lift_can import LiftCan
-from methods.expert import ScriptedExpert
 from methods.reference import FrozenReference
 
 

@@ -6,11 +6,11 @@ import pytest
 
 from harness.kernel.catalog import SIMS
 from harness.runtime.bases import ScriptedReference
+from harness.runtime.expert import ScriptedExpert
 from harness.runtime.protocol import load_realism, realism_of_task
 from harness.runtime.rollout import RolloutConfig, observe, run_episode, start_episode
 from harness.runtime.simulator import make_sim
 from harness.tasks import TASKS
-from methods.expert import ScriptedExpert
 from methods.reference import FrozenReference
 
 TASK_NAMES = TASKS.names()

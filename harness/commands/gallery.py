@@ -17,11 +17,11 @@ import numpy as np
 from harness.commands.config import UsageError, check_names
 from harness.kernel.catalog import SIMS
 from harness.runtime.bases import ScriptedReference
+from harness.runtime.expert import ScriptedExpert
 from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
 from harness.runtime.rollout import run_episode
 from harness.runtime.simulator import make_sim
 from harness.tasks import TASKS
-from methods.expert import ScriptedExpert
 
 LABEL = 18  # px of caption above each image
 

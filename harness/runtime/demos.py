@@ -33,8 +33,9 @@ from typing import Any
 import numpy as np
 
 from harness.kernel.types import Observation
+from harness.runtime.expert import ScriptedExpert
 from harness.runtime.jobs import Job, WorkerContext
-from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.method import TrainContext
 from harness.runtime.protocol import train_seed
 from harness.runtime.rollout import run_episode
 
@@ -73,11 +74,8 @@ def observation_record(obs: Observation, spec: DemoSpec) -> dict[str, np.ndarray
     return out
 
 
-class _RecordingExpert(Method):
+class _RecordingExpert(ScriptedExpert):
     """The scripted expert (as `method=expert` runs it), recording as it goes."""
-
-    name = "expert"
-    privileged = True
 
     def __init__(self, spec: DemoSpec) -> None:
         super().__init__()
@@ -85,13 +83,8 @@ class _RecordingExpert(Method):
         self.steps: list[dict[str, np.ndarray]] = []
         self.actions: list[np.ndarray] = []
 
-    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
-        assert privileged is not None
-        self._policy = privileged.task.expert(privileged.sim, privileged.episode)
-
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
-        self._policy.chunk_size = len(base_chunk)
-        chunk = self._policy.act(obs)
+        chunk = super().act(obs, base_chunk)
         self.steps.append(observation_record(obs, self.spec))
         self.actions.append(np.asarray(chunk[0], dtype=float))
         return chunk

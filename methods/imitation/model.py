@@ -15,25 +15,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-
-class Normaliser(nn.Module):
-    """Fixed per-feature mean and std from the training data, saved with the model."""
-
-    def __init__(self, dim: int) -> None:
-        super().__init__()
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("std", torch.ones(dim))
-
-    def fit(self, x: torch.Tensor) -> None:
-        flat = x.reshape(-1, x.shape[-1])
-        self.mean.copy_(flat.mean(0))
-        self.std.copy_(flat.std(0).clamp_min(1e-6))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return (x - self.mean) / self.std
-
-    def inverse(self, x: torch.Tensor) -> torch.Tensor:
-        return x * self.std + self.mean
+from methods.standardise import Standardise
 
 
 class ImageEncoder(nn.Module):
@@ -67,8 +49,8 @@ class ChunkPolicy(nn.Module):
         super().__init__()
         self.names = list(vectors)
         self.chunk, self.latent_dim, self.cameras = chunk, latent_dim, cameras
-        self.norms = nn.ModuleDict({n: Normaliser(w) for n, w in vectors.items()})
-        self.action_norm = Normaliser(action_dim)
+        self.norms = nn.ModuleDict({n: Standardise(w, unbiased=True) for n, w in vectors.items()})
+        self.action_norm = Standardise(action_dim, unbiased=True)
         self.embed = nn.ModuleDict({n: nn.Linear(w, d_model) for n, w in vectors.items()})
         n_tokens = len(vectors) + cameras + (1 if latent_dim else 0)
         self.token_type = nn.Parameter(torch.zeros(n_tokens, d_model))

@@ -12,19 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-
-class Standardise(nn.Module):
-    def __init__(self, dim: int) -> None:
-        super().__init__()
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("std", torch.ones(dim))
-
-    def fit(self, x: torch.Tensor) -> None:
-        self.mean.copy_(x.mean(dim=0))
-        self.std.copy_(x.std(dim=0, unbiased=False).clamp_min(1e-6))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return (x - self.mean) / self.std
+from methods.standardise import Standardise
 
 
 def mlp(inp: int, width: int, out: int) -> nn.Sequential:
