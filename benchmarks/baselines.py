@@ -16,11 +16,13 @@ once and the frozen reference's matched episodes are run once. `--with` adds fin
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import time
 from pathlib import Path
 
 from harness.commands.config import compose
+from harness.commands.plan import plan_run
 from harness.commands.publish import publish
 from harness.commands.run import run
 from results.paper import MAIN_TABLE, TASK_ORDER
@@ -57,19 +59,34 @@ def main() -> None:
     bad = [o for o in overrides if "=" not in o]
     if bad:
         raise SystemExit(f"not a KEY=VALUE override: {' '.join(bad)}")
-    # every run's config is checked before the first one starts (nothing half done)
-    configs = [(spec, compose(["suite=univtac", *overrides, *spec.split()]))
-               for spec in args.methods]
-    summaries, rows = [], []
+    # every run's config (and every --with folder) is checked before the first run starts
+    try:
+        configs = [(spec, compose(["suite=univtac", *overrides, *spec.split()]))
+                   for spec in args.methods]
+        for _, cfg in configs:
+            plan_run(copy.deepcopy(cfg))
+    except ValueError as exc:  # the harness's config errors (UsageError, ConfigError, ...)
+        raise SystemExit(f"bad override: {exc}") from None
+    missing = [r for r in args.with_runs if not (Path(r) / "summary.json").exists()]
+    if missing:
+        raise SystemExit(f"--with: no summary.json in {', '.join(missing)}")
+    summaries, rows, failed = [], [], []
     for spec, cfg in configs:
         t0 = time.perf_counter()
-        summary_path = run(cfg)
+        try:
+            summary_path = run(cfg)
+        except Exception as exc:  # noqa: BLE001 - one failed run must not lose the others
+            failed.append(f"{spec}: {type(exc).__name__}: {exc}")
+            print(f"{spec} FAILED: {failed[-1]}", flush=True)
+            continue
         wall = time.perf_counter() - t0
         summary = json.loads(Path(summary_path).read_text())
         summaries.append(summary)
         rows.append((spec, summary.get("timing", {}), wall))
         print(f"{spec}: {wall:.0f} s wall, mean success {summary['mean_success_rate']:.3f}",
               flush=True)
+    if not summaries:
+        raise SystemExit("every run failed:\n" + "\n".join(failed))
     timing = timing_table(rows)
     earlier = [json.loads((Path(r) / "summary.json").read_text()) for r in args.with_runs]
     table = format_methods_table(earlier + summaries, MAIN_TABLE, TASK_ORDER)
@@ -83,6 +100,9 @@ def main() -> None:
         body = table + "\n\n## Wall time of the set, one run after the other\n\n" + timing
         title = f"Methods on {summaries[0]['suite']}"
         print(f"published: {publish(args.publish, title, body, notes)}")
+    if failed:
+        raise SystemExit("failed runs (the others are above and in output_dir):\n"
+                         + "\n".join(failed))
 
 
 if __name__ == "__main__":
