@@ -25,12 +25,31 @@ from harness.commands.config import compose
 from harness.commands.plan import plan_run
 from harness.commands.publish import publish
 from harness.commands.run import run
-from results.paper import MAIN_TABLE, TASK_ORDER
+from results.paper import PAPER_ROWS, PHYSICAL_MEANS
 from results.tables import format_methods_table
 
 BASELINES = ("method=act", "method=act method.tactile=true", "method=tactile_vla",
              "method=ppo_option", "method=sac_residual")
 PHASES = ("collection_s", "training_s", "evaluation_s", "matched_reference_s")
+
+
+REPORTED = {"univtac": "Rows marked (paper, not run here) are the paper's Table 1. ",
+            "physical": "Rows marked (paper, not run here) are from the paper's physical-robot "
+                        "figure; its averages: " + ", ".join(
+                            f"{k} {v:.3f}" for k, v in PHYSICAL_MEANS.items()) + ". "}
+
+
+def paper_columns(suite: str, summaries: list[dict]
+                  ) -> tuple[tuple[str, ...] | None, dict[str, tuple[float, ...]]]:
+    """The suite's task order and the paper's rows, both cut to the tasks that were run
+    (a smaller protocol's runs and the paper's figures are then averaged alike)."""
+    paper, order = PAPER_ROWS.get(suite, ({}, None))
+    if order is None:
+        return None, {}
+    ran = {t for s in summaries for t in s["tasks"]}
+    keep = [i for i, t in enumerate(order) if t in ran]
+    return (tuple(order[i] for i in keep),
+            {name: tuple(values[i] for i in keep) for name, values in paper.items()})
 
 
 def timing_table(rows: list[tuple[str, dict, float]]) -> str:
@@ -89,17 +108,19 @@ def main() -> None:
         raise SystemExit("every run failed:\n" + "\n".join(failed))
     timing = timing_table(rows)
     earlier = [json.loads((Path(r) / "summary.json").read_text()) for r in args.with_runs]
-    table = format_methods_table(earlier + summaries, MAIN_TABLE, TASK_ORDER)
+    suite = summaries[0]["suite"]
+    order, paper = paper_columns(suite, earlier + summaries)
+    table = format_methods_table(earlier + summaries, paper, order)
     print(table, timing, sep="\n\n")
     if args.publish:
         sims = sorted({s["sim"] for s in earlier + summaries})
         notes = (f"Simulator(s): {', '.join(sims)}; overrides `{' '.join(overrides)}`; runs: "
-                 + ", ".join(f"`{s['run_name']}`" for s in earlier + summaries)
-                 + ". Rows marked (paper, not run here) are the paper's Table 1. Train s is "
-                   "collection (demonstrations, base runs) plus training. " + args.notes)
+                 + ", ".join(f"`{s['run_name']}`" for s in earlier + summaries) + ". "
+                 + REPORTED.get(suite, "")
+                 + "Train s is collection (demonstrations, base runs) plus training. "
+                 + args.notes)
         body = table + "\n\n## Wall time of the set, one run after the other\n\n" + timing
-        title = f"Methods on {summaries[0]['suite']}"
-        print(f"published: {publish(args.publish, title, body, notes)}")
+        print(f"published: {publish(args.publish, f'Methods on {suite}', body, notes)}")
     if failed:
         raise SystemExit("failed runs (the others are above and in output_dir):\n"
                          + "\n".join(failed))

@@ -23,3 +23,15 @@ RL_TABLE: dict[str, dict[str, float]] = {
     "SAC-residual": {"rec": 0.45, "pres": 0.74, "unsafe": 0.31, "mean": 0.320},
     "ViTaR": {"rec": 0.79, "pres": 0.92, "unsafe": 0.04, "mean": 0.613},
 }
+
+PHYSICAL_ORDER = ("insert_hole", "lift_bottle_physical", "wipe_board")
+
+# Physical-robot success (fig:physical_results, 20 trials per task). The text gives ViTaR's
+# per task; for the others only their averages, from the gaps it states to ViTaR's 48.3%.
+PHYSICAL_TABLE: dict[str, tuple[float, ...]] = {"ViTaR": (0.40, 0.65, 0.40)}
+PHYSICAL_MEANS: dict[str, float] = {"ViTaR": 0.483, "Tactile-VLA": 0.333, "ACT": 0.267,
+                                    "OpenVLA-OFT (ref.)": 0.183}
+
+# Per suite: the paper's rows for it and their task order.
+PAPER_ROWS: dict[str, tuple[dict[str, tuple[float, ...]], tuple[str, ...]]] = {
+    "univtac": (MAIN_TABLE, TASK_ORDER), "physical": (PHYSICAL_TABLE, PHYSICAL_ORDER)}

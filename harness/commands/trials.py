@@ -165,9 +165,11 @@ def _method_workers(cfg: TrialsConfig, tasks: list[str], session: Path, echo
     resume."""
     workers = {}
     for m in cfg.methods:
+        # the default executor: a method that learns trains on every core, as in a run
+        # (the trials themselves run one at a time, in this process)
         run_cfg = compose([f"suite={cfg.suite}", f"method={m}", f"sim={cfg.sim}",
                            f"seed={cfg.seed}", f"output_dir={cfg.output_dir}",
-                           f"tasks=[{','.join(tasks)}]", "executor=serial"])
+                           f"tasks=[{','.join(tasks)}]"])
         plan = plan_run(run_cfg)
         if METHODS.get(m).trains:
             out = Path(cfg.output_dir)
