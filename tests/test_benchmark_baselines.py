@@ -30,7 +30,8 @@ def test_two_tiny_baselines_run_share_the_demos_and_publish_their_times(tmp_path
     assert "| act (demos=2,steps=5) |" in page and "| tactile_vla (demos=2,steps=5) |" in page
     assert "| **all** |" in page and "(paper, not run here)" in page
     # only the tasks that ran, the paper's rows cut to them
-    assert "| method | lift_can | mean |" in page and "| ViTaR (paper, not run here) | 0.44 |" in page
+    assert "| method | lift_can | mean |" in page
+    assert "| ViTaR (paper, not run here) | 0.44 |" in page
     # one demonstrations file serves both methods
     assert len(list((out / "datasets").glob("demos_lift_can_*.hdf5"))) == 1
 
