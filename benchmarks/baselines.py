@@ -52,6 +52,22 @@ def paper_columns(suite: str, summaries: list[dict]
             {name: tuple(values[i] for i in keep) for name, values in paper.items()})
 
 
+def methods_page(summaries: list[dict], notes: str = "", overrides: str = ""
+                 ) -> tuple[str, str, str]:
+    """(title, table, notes) of a methods page: the runs side by side with the paper's rows
+    for their suite, and a sentence naming the simulators, the overrides and the runs."""
+    suite = summaries[0]["suite"]
+    order, paper = paper_columns(suite, summaries)
+    table = format_methods_table(summaries, paper, order)
+    sims = sorted({s["sim"] for s in summaries})
+    given = f"overrides `{overrides}`; " if overrides else ""
+    text = (f"Simulator(s): {', '.join(sims)}; {given}runs: "
+            + ", ".join(f"`{s['run_name']}`" for s in summaries) + ". "
+            + REPORTED.get(suite, "")
+            + "Train s is collection (demonstrations, base runs) plus training. " + notes)
+    return f"Methods on {suite}", table, text
+
+
 def timing_table(rows: list[tuple[str, dict, float]]) -> str:
     """One row per run: its phases' seconds and its whole wall time; then the total."""
     out = ["| run | " + " | ".join(p.removesuffix("_s") + " s" for p in PHASES) + " | wall s |",
@@ -108,19 +124,11 @@ def main() -> None:
         raise SystemExit("every run failed:\n" + "\n".join(failed))
     timing = timing_table(rows)
     earlier = [json.loads((Path(r) / "summary.json").read_text()) for r in args.with_runs]
-    suite = summaries[0]["suite"]
-    order, paper = paper_columns(suite, earlier + summaries)
-    table = format_methods_table(earlier + summaries, paper, order)
+    title, table, notes = methods_page(earlier + summaries, args.notes, " ".join(overrides))
     print(table, timing, sep="\n\n")
     if args.publish:
-        sims = sorted({s["sim"] for s in earlier + summaries})
-        notes = (f"Simulator(s): {', '.join(sims)}; overrides `{' '.join(overrides)}`; runs: "
-                 + ", ".join(f"`{s['run_name']}`" for s in earlier + summaries) + ". "
-                 + REPORTED.get(suite, "")
-                 + "Train s is collection (demonstrations, base runs) plus training. "
-                 + args.notes)
         body = table + "\n\n## Wall time of the set, one run after the other\n\n" + timing
-        print(f"published: {publish(args.publish, f'Methods on {suite}', body, notes)}")
+        print(f"published: {publish(args.publish, title, body, notes)}")
     if failed:
         raise SystemExit("failed runs (the others are above and in output_dir):\n"
                          + "\n".join(failed))

@@ -4,7 +4,8 @@
 
 RUN_DIR: a run folder (its summary.json) or the summary file itself. Each row: per task the
 successes with their Wilson interval, the mean, the unsafe/early-stop rate, and the wall
-time of training (collection included) and of evaluation.
+time of training (collection included) and of evaluation; the paper's rows for the runs'
+suite (benchmarks.baselines.methods_page, which the whole-set benchmark publishes too).
 """
 
 from __future__ import annotations
@@ -13,9 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from benchmarks.baselines import methods_page
 from harness.commands.publish import publish
-from results.paper import MAIN_TABLE, TASK_ORDER
-from results.tables import format_methods_table
 
 
 def main() -> None:
@@ -30,16 +30,10 @@ def main() -> None:
         if not path.exists():
             raise SystemExit(f"no summary at {path}: give a run folder or its summary.json")
         summaries.append(json.loads(path.read_text()))
-    sims = sorted({s["sim"] for s in summaries})
-    table = format_methods_table(summaries, MAIN_TABLE, TASK_ORDER)
+    title, table, notes = methods_page(summaries, args.notes)
     print(table)
     if args.publish:
-        notes = (f"Simulator(s): {', '.join(sims)}; runs: "
-                 + ", ".join(f"`{s['run_name']}`" for s in summaries)
-                 + ". Rows marked (paper, not run here) are the paper's Table 1. "
-                 + args.notes)
-        print(f"published: {publish(args.publish, 'Methods on univtac', table, notes)}")
-
+        print(f"published: {publish(args.publish, title, table, notes)}")
 
 if __name__ == "__main__":
     main()

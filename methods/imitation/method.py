@@ -126,8 +126,7 @@ class ImitationMethod(Method):
         model = self._model(self._task)
         self._seen.append(observation_record(obs, self._spec))
         del self._seen[:-history(self.cfg)]  # only the tactile history's steps are read back
-        recent = self._seen
-        stacked = {k: np.stack([s[k] for s in recent]) for k in recent[0]}
+        stacked = {k: np.stack([s[k] for s in self._seen]) for k in self._seen[0]}
         inputs = {k: torch.as_tensor(v[-1:], dtype=torch.float32)
                   for k, v in tokens(stacked, self.cfg).items()}
         if "images" in inputs:

@@ -129,7 +129,7 @@ class RLBaseline(Method):
         t0 = time.perf_counter()
         jobs = [self._train_job(task, ctx, rollout, bounds) for task in ctx.tasks]
         # one task per worker; results in any order, handled in task order
-        results = {r["task"]: r for r in ctx.run(list(jobs))}
+        results = {r["task"]: r for r in ctx.run(jobs)}
         for job in jobs:
             self.report[job.task] = self._keep(job, results[job.task], ctx)
         self.report["timing"] = {"training_s": time.perf_counter() - t0}
