@@ -89,6 +89,9 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     assert p.data.tags["git_commit"]
     assert p.data.params["method.name"] == "reference" and "rollout.chunk_size" in p.data.params
     assert p.data.metrics["eval/mean_success_rate"] == pytest.approx(summary["mean_success_rate"])
+    # an untrained method's evaluation is timed too (the methods table's eval s)
+    assert set(summary["timing"]) == {"evaluation_s"} and summary["timing"]["evaluation_s"] > 0
+    assert p.data.metrics["time/evaluation_s"] == pytest.approx(summary["timing"]["evaluation_s"])
     for c in children:
         task = c.data.tags["task"]
         m = c.data.metrics

@@ -169,13 +169,14 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     summary = build_summary(plan, cfg, state, journal, tracker.uri, wall)
     state.data["evaluation_s"] = earlier_s + wall
     state.save()
-    if timing:  # a learned method: its wall time split, and the paired reference cohort
-        timing["evaluation_s"] = state.data["evaluation_s"]
+    learned = bool(timing)
+    timing["evaluation_s"] = state.data["evaluation_s"]
+    summary["timing"] = timing
+    if learned:  # a learned method: the paired reference cohort, and its wall time
         t_ref = time.perf_counter()
         summary["matched"] = compare_with_reference(plan, wanted, journal,
                                                     output_dir / "datasets", echo)
         timing["matched_reference_s"] = time.perf_counter() - t_ref
-        summary["timing"] = timing
     if diagnostics:  # the branch oracle and the selector's held-out diagnostics, per task
         summary["diagnostics"] = diagnostics
     summary_path = run_dir / "summary.json"
