@@ -16,6 +16,10 @@
                                   trials=20 verdict=simulator|operator resume=<session>)
     harness gallery [KEY=VALUE]   head-camera start and expert success, every task and sim
                                   (sims=[...] tasks=[...] output=docs/task_gallery.png)
+    harness compare A B [KEY=VALUE] run B against run A on matched seeds, per task:
+                                  IMPROVED / HELD / REGRESSED / UNDERPOWERED (exit 1 on
+                                  REGRESSED); A, B: run folders, MLflow run ids or names,
+                                  latest:method=...,sim=... (alpha=0.05 margin=0.10 output=)
     harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
                                   (host=127.0.0.1 port=8777 or 0 for a free one,
                                   sim=pybullet realism=suite|nominal|physical)
@@ -26,6 +30,7 @@ status 2 and a message naming it and what is valid, before anything is written.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import os
 import sys
@@ -43,7 +48,7 @@ from harness.commands.config import (
 # CONFIG (a dataclass with validate()) and RUN.
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
            "trials": "harness.commands.trials", "gallery": "harness.commands.gallery",
-           "serve-base": "harness.commands.serve_base"}
+           "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
                      "tracking.uri", "publish"}
 
@@ -104,12 +109,23 @@ def cmd_ui(overrides: list[str]) -> int:
 
 
 def cmd_report(name: str, overrides: list[str]) -> int:
-    """A report command: its config composed and validated before anything runs."""
+    """A report command: its config composed and validated before anything runs. Its RUN
+    may return an exit status (compare: 1 on a regression)."""
     module = importlib.import_module(REPORTS[name])
+    if name == "compare":  # its two runs are positional: compare A B [KEY=VALUE ...]
+        # (a run's name may hold '=' (variant tactile=True, latest:method=...): an
+        # argument is a setting only when it starts with one of the settings' names)
+        keys = {f.name for f in dataclasses.fields(module.CONFIG)}
+        is_setting = ["=" in ov and ov.partition("=")[0] in keys for ov in overrides]
+        runs = [ov for ov, s in zip(overrides, is_setting) if not s]
+        if len(runs) > 2:
+            raise UsageError(f"compare takes two runs, got {len(runs)}: {runs}")
+        overrides = [f"{k}={v}" for k, v in zip("ab", runs)] + [
+            ov for ov, s in zip(overrides, is_setting) if s]
     cfg = module.CONFIG(**compose_command(module.CONFIG, overrides, name))
     cfg.validate()
-    module.RUN(cfg)
-    return 0
+    status = module.RUN(cfg)  # the others return the path of what they wrote
+    return status if isinstance(status, int) else 0
 
 
 def cmd_ablations(overrides: list[str]) -> int:

@@ -100,6 +100,7 @@ class TrainContext:
     cache_dir: Path  # shared across runs: reusable datasets (branch groups)
     run: JobRunner
     base: str = "scripted"
+    base_config: dict[str, Any] = field(default_factory=dict)  # its settings
     realism: dict[str, Any] = field(default_factory=dict)  # the run's realism profile
     log_metrics: Callable[[dict[str, float], int | None], None] = lambda m, step=None: None
     log_curve: Callable[[str, list[float]], None] = lambda name, values: None
@@ -111,4 +112,5 @@ class TrainContext:
         """What makes rollouts of this context reproducible: dataset cache keys use it."""
         return {"sim": self.sim, "engine": self.engine, "hz": self.control_hz,
                 "rollout": self.rollout, "seed": self.seed, "base": self.base,
-                "realism": self.realism, "code": rollout_code_fingerprint()}
+                "base_config": self.base_config, "realism": self.realism,
+                "code": rollout_code_fingerprint()}

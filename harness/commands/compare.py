@@ -1,0 +1,173 @@
+"""`harness compare A B`: per task, is run B better, the same, or worse than run A on the
+same seeds? (The statistics and thresholds: results/compare.py.)
+
+    harness compare runs/univtac__reference__...  runs/univtac__reference__...
+    harness compare <mlflow run id> <run name> output_dir=runs
+    harness compare latest:method=reference,sim=pybullet latest:method=vitar
+    harness compare A B alpha=0.01 margin=0.05 output=docs/results/compare_x   # .md + .json
+
+A run is named by its folder (a path, or a name under output_dir), its MLflow run id or run
+name, or `latest[:tag=value,...]`: the newest finished run whose tags match (suite, method,
+sim, base, variant, seed, protocol, realism). Exit status: 0, or 1 when the verdict is
+REGRESSED (for CI and cron), 2 for a bad argument.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.commands.config import UsageError
+from harness.commands.publish import publish
+from harness.kernel.types import EpisodeRecord
+from harness.runtime.journal import Journal
+from harness.runtime.tracking import resolve_tracking_uri
+from results.compare import Comparison, compare_records, format_comparison
+
+RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism")
+RUN_ID = re.compile(r"^[0-9a-f]{32}$")
+
+
+@dataclass
+class CompareConfig:
+    a: str = ""
+    b: str = ""
+    output_dir: str = "runs"
+    tracking_uri: str | None = None
+    alpha: float = 0.05
+    margin: float = 0.10
+    output: str | None = None  # a path stem: the report is written to <stem>.md and .json
+
+    def validate(self) -> None:
+        if not self.a or not self.b:
+            raise UsageError("compare needs two runs: harness compare A B [KEY=VALUE ...]")
+        if not 0 < self.alpha < 1:
+            raise UsageError(f"alpha must be in (0, 1), got {self.alpha!r}")
+        if not 0 <= self.margin <= 1:
+            raise UsageError(f"margin must be in [0, 1], got {self.margin!r}")
+
+
+@dataclass
+class LoadedRun:
+    label: str  # how the report names it
+    records: dict[str, list[EpisodeRecord]]  # task: episodes
+
+
+def _from_folder(folder: Path) -> LoadedRun:
+    journal = Journal(folder / "journal.jsonl")
+    try:
+        by_task: dict[str, list[EpisodeRecord]] = {}
+        for r in journal.where(lambda r: True):
+            by_task.setdefault(r.task, []).append(r)
+    finally:
+        journal.close()
+    if not by_task:
+        raise UsageError(f"run folder {folder} has no journaled episodes")
+    return LoadedRun(folder.name, by_task)
+
+
+def _client(cfg: CompareConfig):
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(resolve_tracking_uri(cfg.tracking_uri, Path(cfg.output_dir)))
+
+
+def _from_mlflow(client, run) -> LoadedRun:
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # one per task
+    from mlflow.artifacts import download_artifacts
+
+    children = client.search_runs(
+        [run.info.experiment_id],
+        filter_string=f"tags.mlflow.parentRunId = '{run.info.run_id}'")
+    by_task: dict[str, list[EpisodeRecord]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for c in children:
+            task = c.data.tags.get("task")
+            if task is None:
+                continue
+            path = download_artifacts(run_id=c.info.run_id, artifact_path="episodes.json",
+                                      dst_path=str(Path(tmp) / c.info.run_id),
+                                      tracking_uri=client.tracking_uri)
+            by_task[task] = [EpisodeRecord.from_dict(d)
+                             for d in json.loads(Path(path).read_text())]
+    if not by_task:
+        raise UsageError(f"MLflow run {run.info.run_id} ({run.info.run_name}) has no task "
+                         f"runs with episodes")
+    return LoadedRun(run.info.run_name or run.info.run_id, dict(sorted(by_task.items())))
+
+
+def _latest(client, spec: str):
+    wanted: dict[str, str] = {}
+    for part in filter(None, spec.removeprefix("latest").removeprefix(":").split(",")):
+        key, sep, value = part.partition("=")
+        if not sep or key not in RUN_TAGS:
+            raise UsageError(f"bad run {spec!r}: {part!r} is not TAG=VALUE with a tag in "
+                             f"{', '.join(RUN_TAGS)}")
+        wanted[key] = value
+    filt = " and ".join([f"tags.{k} = '{v}'" for k, v in wanted.items()]
+                        + ["attributes.status = 'FINISHED'"])
+    experiments = [e.experiment_id for e in client.search_experiments()]
+    runs = [r for r in client.search_runs(experiments, filter_string=filt,
+                                          order_by=["attributes.start_time DESC"])
+            if "mlflow.parentRunId" not in r.data.tags and "task" not in r.data.tags
+            and "method" in r.data.tags]
+    if not runs:
+        raise UsageError(f"no finished run matches {spec!r} in {client.tracking_uri}")
+    return runs[0]
+
+
+def load_run(ref: str, cfg: CompareConfig) -> LoadedRun:
+    """A run's episodes by task, from whatever names it (the module's docstring)."""
+    if ref == "latest" or ref.startswith("latest:"):
+        client = _client(cfg)
+        return _from_mlflow(client, _latest(client, ref))
+    for folder in (Path(ref), Path(cfg.output_dir) / ref):
+        if (folder / "journal.jsonl").exists():
+            return _from_folder(folder)
+    client = _client(cfg)
+    if RUN_ID.match(ref):
+        from mlflow.exceptions import MlflowException
+
+        try:
+            return _from_mlflow(client, client.get_run(ref))
+        except MlflowException:
+            pass
+    experiments = [e.experiment_id for e in client.search_experiments()]
+    named = [r for r in client.search_runs(experiments,
+                                           filter_string=f"attributes.run_name = '{ref}'")
+             if "mlflow.parentRunId" not in r.data.tags]
+    if named:
+        return _from_mlflow(client, named[0])
+    folders = sorted(p.parent.name for p in Path(cfg.output_dir).glob("*/journal.jsonl"))
+    raise UsageError(
+        f"no run {ref!r}: not a run folder (runs under {cfg.output_dir}: "
+        f"{', '.join(folders) or 'none'}), nor an MLflow run id or run name in "
+        f"{client.tracking_uri}; or name one as latest:method=...,sim=...")
+
+
+def compare_runs(cfg: CompareConfig) -> tuple[Comparison, str]:
+    a, b = load_run(cfg.a, cfg), load_run(cfg.b, cfg)
+    try:
+        comparison = compare_records(a.records, b.records, cfg.alpha, cfg.margin)
+    except ValueError as exc:
+        raise UsageError(f"cannot compare {a.label} with {b.label}: {exc}") from exc
+    return comparison, format_comparison(comparison, a.label, b.label)
+
+
+def run_compare(cfg: CompareConfig) -> int:
+    comparison, text = compare_runs(cfg)
+    print(text)
+    if cfg.output:
+        stem = Path(cfg.output)
+        publish(stem.with_suffix(".md"), f"Comparison: {cfg.a} vs {cfg.b}", text,
+                f"harness compare {cfg.a} {cfg.b}")
+        stem.with_suffix(".json").write_text(json.dumps(
+            {"a": cfg.a, "b": cfg.b, **comparison.to_dict()}, indent=2, sort_keys=True))
+    return 1 if comparison.regressed else 0
+
+
+CONFIG, RUN = CompareConfig, run_compare
