@@ -65,6 +65,12 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     assert res.returncode == 0, res.stderr
     summary_path = out / "smoke" / "summary.json"
     assert f"summary: {summary_path}" in res.stdout
+    # not on a terminal: the log shows the phase's progress with each task's count, each
+    # finished task, and no engine banner
+    assert "evaluating reference: 14 ep to run" in res.stdout
+    assert "evaluating reference: 14/14 ep (100%)" in res.stdout and "lift_can 2/2" in res.stdout
+    assert "lift_can: " in res.stdout and " successes, " in res.stdout
+    assert "build time" not in res.stdout + res.stderr and "\r" not in res.stderr
     summary = json.loads(summary_path.read_text())
     from harness.runtime.protocol import load_suite
 
@@ -236,6 +242,20 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert "eval/lift_can/paired_difference" in parent.data.metrics
     models = [a.path for a in client.list_artifacts(parent.info.run_id, "models/lift_can/egm")]
     assert "models/lift_can/egm/MLmodel" in models
+    # the reference's matched cohort is an MLflow run of its own, linked both ways, and it
+    # is the very run `method=reference` makes on those starts
+    ref = client.get_run(first["mlflow_matched_reference"])
+    assert ref.data.tags["role"] == "matched_reference"
+    assert ref.data.tags["matched_to"] == parent.info.run_id
+    assert parent.data.tags["matched_reference_run"] == ref.info.run_id
+    assert ref.data.metrics["eval/lift_can/success_rate"] == pytest.approx(
+        paired["reference_successes"] / 3)
+    res = harness("run", "tasks=[lift_can]", "episodes=3", f"output_dir={out}",
+                  "run_name=plain_reference", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    res = harness("compare", "plain_reference", "latest:role=matched_reference",
+                  f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout.startswith("identical: all 3"), res.stdout
 
 
 @pytest.mark.slow

@@ -13,10 +13,10 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
-import pybullet as pb
 
 from adapters.pybullet import builder
 from adapters.pybullet.builder import FINGER_JOINTS, Built
+from adapters.pybullet.engine import pb
 from adapters.pybullet.settings import PyBulletSettings
 from harness.kernel.geometry import Pose
 from harness.kernel.robot import ARM_EFFORT, ARM_REST, pad_pose_from_ee

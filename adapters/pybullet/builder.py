@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pybullet as pb
-
 from adapters.panda_model import tactile_panda_urdf
+from adapters.pybullet.engine import pb
 from harness.kernel import scene as sc
 
 FINGER_JOINTS = (9, 10)  # left, right

@@ -61,13 +61,30 @@ def _geom_xml(s: sc.Shape, friction: str, name: str, mass: float | None) -> ET.E
     return ET.Element("geom", attrs)
 
 
+def quiet_robosuite_import() -> None:
+    """robosuite logs warnings on import (no private macro file, optional robot packages
+    not installed) once per worker, into every run's log; none concerns the models used
+    here. Its logger keeps its level and handlers, so a filter drops what is below ERROR."""
+    import logging
+
+    logger = logging.getLogger("robosuite_logs")  # robosuite.utils.log_utils' name
+    if not any(isinstance(f, _BelowError) for f in logger.filters):
+        logger.addFilter(_BelowError())
+
+
+class _BelowError:
+    @staticmethod
+    def filter(record) -> bool:
+        import logging
+
+        return record.levelno >= logging.ERROR
+
+
 def compose_robot(engine: RobosuiteSettings, servo: GripperModel) -> str:
     """robosuite's Panda + Panda gripper on an empty arena, as MJCF text, with the gripper
     brought to the common spec and visual-only meshes dropped (compiling 63 meshes of 330k
     vertices per episode took 0.75 s; the collision meshes take 20 ms)."""
-    import logging
-
-    logging.getLogger("robosuite").setLevel(logging.ERROR)
+    quiet_robosuite_import()
     from robosuite.models.arenas import EmptyArena
     from robosuite.models.grippers import PandaGripper
     from robosuite.models.robots import Panda

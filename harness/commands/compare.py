@@ -8,7 +8,8 @@ same seeds? (The statistics and thresholds: results/compare.py.)
 
 A run is named by its folder (a path, or a name under output_dir), its MLflow run id or run
 name, or `latest[:tag=value,...]`: the newest finished run whose tags match (suite, method,
-sim, base, variant, seed, protocol, realism). Exit status: 0, or 1 when the verdict is
+sim, base, variant, seed, protocol, realism; role=matched_reference for the reference
+cohort a learned method's run is paired with). Exit status: 0, or 1 when the verdict is
 REGRESSED (for CI and cron), 2 for a bad argument.
 """
 
@@ -28,7 +29,7 @@ from harness.runtime.journal import Journal
 from harness.runtime.tracking import resolve_tracking_uri
 from results.compare import Comparison, compare_records, format_comparison
 
-RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism")
+RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism", "role")
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
 

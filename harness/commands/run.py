@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import sys
 import time
 from dataclasses import asdict, replace
 from datetime import datetime, timezone
@@ -31,8 +30,10 @@ from harness.runtime.fingerprint import rollout_code_fingerprint
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.journal import Journal
 from harness.runtime.method import TrainContext
+from harness.runtime.progress import Progress, job_label, say, tracked
 from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
+from harness.runtime.worker import WorkerSpec
 from results.stats import matched_start, summarise
 from results.tables import format_matched_table, format_oracle_table, format_run_table
 
@@ -80,14 +81,7 @@ def resolve_resume(output_dir: Path, resume: str) -> Path:
                       f"{', '.join(known) or 'none'}")
 
 
-def _progress(total: int, initial: int, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, unit="ep", disable=None if enabled else True,
-                dynamic_ncols=True, file=sys.stderr)
-
-
-def run(cfg: dict[str, Any], echo=print) -> Path:
+def run(cfg: dict[str, Any], echo=say) -> Path:
     """Run (or resume) a suite; return the path of summary.json."""
     output_dir = Path(cfg["output_dir"])
     if cfg.get("resume"):
@@ -143,11 +137,17 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
                 stats = summarise(recs)
                 state.data["children"][t] = tracker.log_task(exp_id, parent, run_name, t,
                                                              stats, recs, tags, cfg)
+                bar.write(f"{t}: {stats['successes']}/{stats['episodes']} successes, "
+                          f"{stats['unsafe']} unsafe stops, {stats['num_errors']} errors")
                 state.data["evaluation_s"] = earlier_s + time.perf_counter() - t0
                 state.save()
 
+    def per_task() -> str:  # each task's count, for the progress line in a log
+        return ", ".join(f"{t} {len(journal.for_task(t))}/{plan.episodes}" for t in plan.tasks)
+
     t0 = time.perf_counter()
-    bar = _progress(len(wanted), len(wanted) - len(todo), cfg.get("progress_bar", True))
+    bar = Progress(f"evaluating {plan.worker.method}", len(wanted), len(wanted) - len(todo),
+                   bar=cfg.get("progress_bar", True), echo=echo, detail=per_task)
     try:
         log_finished_tasks()
         for rec in executors.run(plan.executor, plan.worker, todo, plan.workers):
@@ -174,9 +174,17 @@ def run(cfg: dict[str, Any], echo=print) -> Path:
     summary["timing"] = timing
     if learned:  # a learned method: the paired reference cohort, and its wall time
         t_ref = time.perf_counter()
-        summary["matched"] = compare_with_reference(plan, wanted, journal,
-                                                    output_dir / "datasets", echo)
+        ref = matched_reference(plan, wanted, output_dir / "datasets",
+                                cfg.get("progress_bar", True), echo)
+        summary["matched"] = {t: matched_start(journal.for_task(t),
+                                               [r for r in ref if r.task == t])
+                              for t in plan.tasks}
         timing["matched_reference_s"] = time.perf_counter() - t_ref
+        if not state.data.get("matched_reference_run_id"):
+            state.data["matched_reference_run_id"] = log_matched_reference(
+                tracker, exp_id, run_name, parent, tags, cfg, plan, ref, run_dir)
+            state.save()
+        summary["mlflow_matched_reference"] = state.data["matched_reference_run_id"]
     if diagnostics:  # the branch oracle and the selector's held-out diagnostics, per task
         summary["diagnostics"] = diagnostics
     summary_path = run_dir / "summary.json"
@@ -221,6 +229,13 @@ def run_doc(summary: dict) -> str:
     return "\n".join(parts)
 
 
+def _tracked_jobs(plan: Plan, spec: WorkerSpec, jobs: list, bar: bool, echo):
+    """A method's training jobs on the run's executor, with their progress in the log."""
+    return tracked(executors.run(plan.executor, spec, jobs, plan.workers),
+                   f"training {plan.worker.method}: {job_label(jobs)}", len(jobs), "jobs",
+                   bar=bar, echo=echo)
+
+
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
                  parent: str, echo) -> tuple[Plan, dict[str, float], dict[str, dict]]:
     """Train a learning method on training seeds before the protocol; the models it makes
@@ -232,11 +247,12 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
     else:
         method = METHODS.get(plan.worker.method)(**plan.worker.method_config)
         rollouts = replace(plan.worker, method=None, method_config={})  # base and sim only
+        bar = cfg.get("progress_bar", True)
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            run=lambda jobs: executors.run(plan.executor, rollouts, jobs, plan.workers),
+            run=lambda jobs: _tracked_jobs(plan, rollouts, list(jobs), bar, echo),
             base=plan.worker.base, base_config=plan.worker.base_config,
             realism=plan.worker.realism,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
@@ -256,25 +272,51 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
     return replace(plan, worker=replace(plan.worker, method_config=config)), timing, diagnostics
 
 
-def compare_with_reference(plan: Plan, wanted: list[EpisodeJob], journal: Journal,
-                           cache_dir: Path, echo) -> dict[str, dict]:
-    """The frozen base alone (`method=reference`) on the very same starts: paired success
-    difference, Rec, Pres. Its episodes are cached by (simulator settings, base, starts,
-    rollout code): ablations share them."""
+def matched_reference(plan: Plan, wanted: list[EpisodeJob], cache_dir: Path, bar: bool,
+                      echo) -> list[EpisodeRecord]:
+    """The frozen base alone (`method=reference`) on the very same starts, for the paired
+    comparison (difference, Rec, Pres). Its episodes are cached by (simulator settings,
+    base, starts, rollout code): ablations share them."""
     spec = replace(plan.worker, method="reference", method_config={})
     key = hashlib.sha1(json.dumps([asdict(spec), [asdict(e) for e in wanted],
                                    rollout_code_fingerprint()],
                                   sort_keys=True).encode()).hexdigest()[:12]
     path = cache_dir / f"reference_episodes_{key}.json"
     if path.exists():
-        ref = [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
-    else:
-        echo("running the frozen reference on the same starts (matched-start comparison)")
-        ref = list(executors.run(plan.executor, spec, wanted, plan.workers))
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps([r.to_dict() for r in ref]))
-    return {t: matched_start(journal.for_task(t), [r for r in ref if r.task == t])
-            for t in plan.tasks}
+        return [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
+    echo("running the frozen reference on the same starts (matched-start comparison)")
+    ref = list(tracked(executors.run(plan.executor, spec, wanted, plan.workers),
+                       "the reference on the same starts", len(wanted), "ep",
+                       bar=bar, echo=echo))
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps([r.to_dict() for r in ref]))
+    return ref
+
+
+def log_matched_reference(tracker: Tracker, exp_id: str, run_name: str, parent: str,
+                          tags: dict[str, str], cfg: dict, plan: Plan,
+                          ref: list[EpisodeRecord], run_dir: Path) -> str:
+    """The matched reference cohort as an MLflow run of its own (tagged method=reference,
+    role=matched_reference, matched_to=<the method's run>), with a child per task like any
+    run, so the UI shows the two side by side."""
+    name = f"{run_name}__matched_reference"
+    ref_tags = {**tags, "method": "reference", "variant": "default",
+                "role": "matched_reference", "matched_to": parent}
+    ref_cfg = {**cfg, "method": {"name": "reference"}, "variant": "default"}
+    rid = tracker.start_parent(exp_id, name, ref_cfg, ref_tags)
+    stats = {}
+    for t in plan.tasks:
+        recs = sorted((r for r in ref if r.task == t), key=lambda r: r.index)
+        stats[t] = summarise(recs)
+        tracker.log_task(exp_id, rid, name, t, stats[t], recs, ref_tags, ref_cfg)
+    path = run_dir / "matched_reference.json"
+    path.write_text(json.dumps({"run_name": name, "matched_to": run_name, "tasks": stats},
+                               indent=2, sort_keys=True))
+    metrics = {f"eval/{t}/success_rate": st["success_rate"] for t, st in stats.items()}
+    metrics["eval/mean_success_rate"] = sum(metrics.values()) / len(metrics)
+    tracker.finish_parent(rid, metrics, path)
+    tracker.client.set_tag(parent, "matched_reference_run", rid)
+    return rid
 
 
 def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri: str,

@@ -28,7 +28,7 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -93,6 +93,8 @@ class _RecordingExpert(ScriptedExpert):
 @dataclass(frozen=True)
 class DemoJob(Job):
     """One expert episode on a training seed: its recording if it succeeded, else None."""
+
+    label: ClassVar[str] = "expert demonstrations"
 
     spec: DemoSpec
 

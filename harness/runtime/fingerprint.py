@@ -15,6 +15,9 @@ ROOT = Path(harness.__file__).resolve().parent.parent
 # a method's own code is part of its own cache keys where it matters).
 ROLLOUT_CODE = ("adapters", "harness/kernel", "harness/tactile", "harness/tasks",
                 "harness/runtime", "harness/policies.py")
+# ... but not these, which only report and record (a log line must not void the caches)
+NOT_ROLLOUT_CODE = {"harness/runtime/progress.py", "harness/runtime/tracking.py",
+                    "harness/runtime/journal.py"}
 
 
 @lru_cache(maxsize=1)
@@ -24,6 +27,8 @@ def rollout_code_fingerprint() -> str:
         path = ROOT / part
         files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         for f in files:
+            if f.relative_to(ROOT).as_posix() in NOT_ROLLOUT_CODE:
+                continue
             h.update(str(f.relative_to(ROOT)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]

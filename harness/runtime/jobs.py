@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import EpisodeRecord
@@ -37,6 +37,8 @@ class WorkerContext:
 class Job(ABC):
     """One unit of work; its result goes back to the process that submitted it."""
 
+    label: ClassVar[str] = "jobs"  # what a list of them is, for a progress line
+
     @abstractmethod
     def run(self, ctx: WorkerContext) -> Any: ...
 
@@ -44,6 +46,8 @@ class Job(ABC):
 @dataclass(frozen=True)
 class EpisodeJob(Job):
     """One evaluation episode of the worker's method on its base."""
+
+    label: ClassVar[str] = "episodes"
 
     task: str
     index: int

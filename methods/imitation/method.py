@@ -14,7 +14,7 @@ import io
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -31,6 +31,8 @@ from methods.settings import variant_name
 @dataclass(frozen=True)
 class TrainJob(Job):
     """One task's policy trained on a worker: its weights (bytes), curves and seconds."""
+
+    label: ClassVar[str] = "one task's imitation training"
 
     kind: str
     config: dict[str, Any]

@@ -20,7 +20,7 @@ from abc import abstractmethod
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -58,6 +58,8 @@ class RLTrainJob(Job):
     """One task's model trained on a worker, on its simulator and base: a DecisionEnv over
     training seeds `starts`, SB3 within `budget` simulator steps. Returns the model (SB3
     .zip bytes), its curves, the steps spent, the training episodes and the seconds."""
+
+    label: ClassVar[str] = "one task's RL training"
 
     method: str  # a registered RL baseline: its action mapping and model builder
     config: dict[str, Any]

@@ -7,7 +7,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -23,6 +23,8 @@ COLLECTION = 2  # the version of the group collection, part of the cache key
 class BaseChunksJob(Job):
     """The base's chunks on one training seed (the dictionary is made from them)."""
 
+    label: ClassVar[str] = "base chunks for the residual dictionary"
+
     task: str
     seed: int
 
@@ -34,6 +36,8 @@ class BaseChunksJob(Job):
 @dataclass(frozen=True)
 class BranchGroupJob(Job):
     """The restored-state branch groups of one training rollout (one per decision point)."""
+
+    label: ClassVar[str] = "restored-state branch groups"
 
     spec: GroupSpec
 
