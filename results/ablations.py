@@ -15,21 +15,15 @@ from collections.abc import Iterable, Mapping
 from scipy.stats import kendalltau
 
 from harness.kernel.types import EpisodeRecord
+from results.paper import ABLATION_FAMILIES
 from results.stats import paired_difference
 
-# Average success (%) per variant in the paper's ablation tables (vitar.tex); "full" is
-# Full ViTaR (61.3%) in every family.
+# Average success (%) per variant in the paper's ablation tables (results/paper.py); "full"
+# is Full ViTaR (61.3%) in every family.
 PAPER_FULL = 61.3
 PAPER_ABLATIONS: dict[str, dict[str, float]] = {
-    "contact / scale": {"wo_state": 41.0, "wo_tac": 46.0, "wo_both": 36.0,
-                        "fixed_scale": 45.0},
-    "EGM": {"egm_raw_score": 38.0, "egm_pair_rank": 40.0, "egm_gap": 44.0},
-    "RAM": {"ram_egm_greedy": 36.0, "ram_outcome_only": 42.0, "ram_effect_only": 42.0,
-            "ram_unweighted": 47.0, "ram_two_stage": 44.0},
-    "restoration": {"restore_strict_pass": 59.7, "restore_none": 44.0,
-                    "restore_relaxed": 54.8},
-    "option set": {"option_random": 31.0},
-}
+    family: {v: row["avg"] for v, row in table.items() if v != "full"}
+    for family, table in ABLATION_FAMILIES.items()}
 
 
 def full_versus(full: Iterable[EpisodeRecord], variant: Iterable[EpisodeRecord]) -> dict:

@@ -35,3 +35,63 @@ PHYSICAL_MEANS: dict[str, float] = {"ViTaR": 0.483, "Tactile-VLA": 0.333, "ACT":
 # Per suite: the paper's rows for it and their task order.
 PAPER_ROWS: dict[str, tuple[dict[str, tuple[float, ...]], tuple[str, ...]]] = {
     "univtac": (MAIN_TABLE, TASK_ORDER), "physical": (PHYSICAL_TABLE, PHYSICAL_ORDER)}
+
+# The ablation and analysis tables (vitar.tex, Tables tab:contact_magnitude, tab:egm_offline,
+# tab:ram_offline, tab:sensitivity(a), tab:option_set), keyed by the port's variant names
+# (harness ablations); "full" is Full ViTaR. Rates as fractions, avg as the paper's percent.
+CONTACT_TABLE: dict[str, dict[str, float]] = {
+    "wo_state": {"rec": 0.46, "unsafe": 0.16, "avg": 41.0},
+    "wo_tac": {"rec": 0.61, "unsafe": 0.13, "avg": 46.0},
+    "wo_both": {"rec": 0.40, "unsafe": 0.19, "avg": 36.0},
+    "fixed_scale": {"rec": 0.57, "unsafe": 0.11, "avg": 45.0},
+    "full": {"rec": 0.79, "unsafe": 0.04, "avg": 61.3},
+}
+EGM_TABLE: dict[str, dict[str, float]] = {  # cumulative: RawScore, PairRank, + Gap, + Restore
+    "egm_raw_score": {"p_gt_b": 0.63, "b_gt_n": 0.60, "fpr_at_80_recall": 0.40, "avg": 38.0},
+    "egm_pair_rank": {"p_gt_b": 0.73, "b_gt_n": 0.72, "fpr_at_80_recall": 0.25, "avg": 40.0},
+    "egm_gap": {"p_gt_b": 0.71, "b_gt_n": 0.76, "fpr_at_80_recall": 0.29, "avg": 44.0},
+    "full": {"p_gt_b": 0.83, "b_gt_n": 0.88, "fpr_at_80_recall": 0.12, "avg": 61.3},
+}
+RAM_TABLE: dict[str, dict[str, float]] = {
+    "ram_egm_greedy": {"off_t1": 0.45, "rec": 0.41, "avg": 36.0},
+    "ram_outcome_only": {"off_t1": 0.64, "rec": 0.56, "avg": 42.0},
+    "ram_effect_only": {"off_t1": 0.51, "rec": 0.50, "avg": 42.0},
+    "ram_unweighted": {"off_t1": 0.68, "rec": 0.61, "avg": 47.0},
+    "ram_two_stage": {"off_t1": 0.62, "rec": 0.57, "avg": 44.0},
+    "full": {"off_t1": 0.79, "rec": 0.79, "avg": 61.3},
+}
+RESTORATION_TABLE: dict[str, dict[str, float]] = {  # full = strict + down-weighted
+    "restore_strict_pass": {"p_gt_b": 0.84, "b_gt_n": 0.89, "fpr_at_80_recall": 0.11,
+                            "avg": 59.7},
+    "full": {"p_gt_b": 0.83, "b_gt_n": 0.88, "fpr_at_80_recall": 0.12, "avg": 61.3},
+    "restore_none": {"p_gt_b": 0.71, "b_gt_n": 0.76, "fpr_at_80_recall": 0.29, "avg": 44.0},
+    "restore_relaxed": {"p_gt_b": 0.77, "b_gt_n": 0.82, "fpr_at_80_recall": 0.20, "avg": 54.8},
+}
+OPTION_TABLE: dict[str, dict[str, float]] = {
+    "option_random": {"positive_coverage": 0.41, "best_gain": 0.13, "rec": 0.40, "pres": 0.65,
+                      "unsafe": 0.31, "avg": 31.0},
+    "full": {"positive_coverage": 0.72, "best_gain": 0.34, "rec": 0.79, "pres": 0.92,
+             "unsafe": 0.04, "avg": 61.3},
+}
+# Table tab:sensitivity(b): repeated branch outcomes, K = 3 collections of the same groups.
+STABILITY_TABLE: dict[str, dict[str, float]] = {
+    "UniVTAC": {"groups": 245, "k": 3, "sd_dq": 0.074, "spearman": 0.83, "kendall": 0.72,
+                "labels": 0.89},
+    "Physical": {"groups": 48, "k": 3, "sd_dq": 0.091, "spearman": 0.75, "kendall": 0.64,
+                 "labels": 0.84},
+}
+# Table tab:multiscale_scaling: held-out decision states x scales {0.25, 0.5, 0.75, 1.0}.
+MULTISCALE_TABLE: dict[str, dict[str, float]] = {
+    "Fixed-1.0": {"states": 240, "exact": 0.34, "w1": 0.63, "error": 0.27, "regret": 0.15,
+                  "success": 48.7, "unsafe": 0.12},
+    "No fine tactile": {"states": 240, "exact": 0.46, "w1": 0.78, "error": 0.17,
+                        "regret": 0.10, "success": 50.8, "unsafe": 0.10},
+    "ViTaR scaling": {"states": 240, "exact": 0.68, "w1": 0.94, "error": 0.08, "regret": 0.04,
+                      "success": 61.9, "unsafe": 0.04},
+    "Discrete oracle": {"states": 240, "exact": 1.00, "w1": 1.00, "error": 0.00,
+                        "regret": 0.00, "success": 68.4, "unsafe": 0.03},
+}
+# The families of the paper's ablations (results/ablations.py checks their orderings).
+ABLATION_FAMILIES: dict[str, dict[str, dict[str, float]]] = {
+    "contact / scale": CONTACT_TABLE, "EGM": EGM_TABLE, "RAM": RAM_TABLE,
+    "restoration": RESTORATION_TABLE, "option set": OPTION_TABLE}

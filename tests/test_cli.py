@@ -209,8 +209,10 @@ TINY_VITAR = ["method=vitar", "tasks=[lift_can]", "episodes=3", "executor=serial
 def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_path):
     out = tmp_path / "out"
     runs = []
-    for k in range(2):
-        res = harness("run", *TINY_VITAR, f"output_dir={out}", f"run_name=v{k}", cwd=tmp_path)
+    for k in range(2):  # the rerun is labelled as the ablations' full method, for the report
+        variant = ["variant=full"] if k else []
+        res = harness("run", *TINY_VITAR, *variant, f"output_dir={out}", f"run_name=v{k}",
+                      cwd=tmp_path)
         assert res.returncode == 0, res.stderr
         runs.append(json.loads((out / f"v{k}" / "summary.json").read_text()))
     first, second = runs
@@ -256,6 +258,27 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     res = harness("compare", "plain_reference", "latest:role=matched_reference",
                   f"output_dir={out}", cwd=tmp_path)
     assert res.returncode == 0 and res.stdout.startswith("identical: all 3"), res.stdout
+
+    # the paper's tables from this store: the reference and full ViTaR rows, port (paper)
+    report = tmp_path / "report"
+    res = harness("report", f"stores=[{out}]", f"output={report}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    text = (report / "report.md").read_text()
+    assert text.startswith("# The paper's tables on this port (univtac, pybullet)")
+    assert "| reference / OpenVLA-OFT (ref.) |" in text and "| Full ViTaR " in text
+    rate = paired["reference_successes"] / 3
+    assert f"| {rate:.2f} (0.21) " in text  # the reference's lift_can beside the paper's
+    import pandas as pd
+
+    main = pd.read_csv(report / "main.csv")
+    ref_row = main[(main["row"] == "reference") & (main["column"] == "lift_can")].iloc[0]
+    assert ref_row["port"] == pytest.approx(paired["reference_successes"] / 3)
+    assert ref_row["episodes"] == 3 and ref_row["run"] == "plain_reference"
+    assert (report / "contact.tex").read_text().startswith("% Contact information")
+    assert (report / "fig_success_per_task.png").stat().st_size > 10_000
+    logged = client.search_runs([client.get_experiment_by_name("report").experiment_id])
+    assert {a.path for a in client.list_artifacts(logged[0].info.run_id, "report")} >= {
+        "report/report.md", "report/main.csv", "report/sources.json"}
 
 
 @pytest.mark.slow

@@ -20,6 +20,9 @@
                                   IMPROVED / HELD / REGRESSED / UNDERPOWERED (exit 1 on
                                   REGRESSED); A, B: run folders, MLflow run ids or names,
                                   latest:method=...,sim=... (alpha=0.05 margin=0.10 output=)
+    harness report [KEY=VALUE]    the paper's tables and figures from the MLflow stores,
+                                  port beside paper (stores=[runs] sim=pybullet
+                                  output=docs/results/report)
     harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
                                   (host=127.0.0.1 port=8777 or 0 for a free one,
                                   sim=pybullet realism=suite|nominal|physical)
@@ -48,7 +51,8 @@ from harness.commands.config import (
 # CONFIG (a dataclass with validate()) and RUN.
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
            "trials": "harness.commands.trials", "gallery": "harness.commands.gallery",
-           "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare"}
+           "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare",
+           "report": "harness.commands.report"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
                      "tracking.uri", "publish"}
 

@@ -1,0 +1,177 @@
+"""`harness report`: the paper's tables on this port, regenerated from MLflow (not rerun).
+
+    harness report                                        # the store under runs/
+    harness report stores=[runs_set,runs_pb] sim=pybullet output=docs/results/report
+
+For each (method, variant) of the suite in the chosen simulator, the newest finished run in
+the stores is taken (a learned method's matched reference cohort stands in for the
+reference when no plain reference run exists). Written under `output`: report.md (every
+table, port beside paper, and the figures), one CSV (the numbers, with intervals and run
+names) and one LaTeX file per table, the figures as PNG, and sources.json (the runs, the
+commit, the command). The whole folder is logged to MLflow (experiment `report`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from harness.commands.config import UsageError
+from harness.commands.publish import command_line, publish
+from harness.runtime.tracking import Tracker, git_commit, resolve_tracking_uri
+from results.figures import ablation_deltas, success_bars
+from results.report import (
+    Table,
+    ablation_tables,
+    main_table,
+    multiscale_table,
+    rl_table,
+    stability_table,
+)
+
+NOT_BUILT = ("No run of this protocol is in the stores: the port has not measured it yet, so "
+             "only the paper's figures are shown.")
+
+
+@dataclass
+class ReportConfig:
+    stores: list[str] = field(default_factory=lambda: ["runs"])  # output dirs or MLflow URIs
+    suite: str = "univtac"
+    sim: str = "pybullet"
+    protocol: str = "full"
+    output: str = "docs/results/report"
+    log: bool = True  # log the report folder to MLflow (the first store)
+
+    def validate(self) -> None:
+        if not self.stores:
+            raise UsageError("stores must name at least one run folder or MLflow URI")
+        from harness.kernel.catalog import SIMS
+
+        if self.sim not in SIMS.names():
+            raise UsageError(f"unknown sim {self.sim!r}; valid: {', '.join(SIMS.names())}")
+
+
+def _uri(store: str) -> str:
+    if "://" in store or store.startswith("sqlite:"):
+        return store
+    if not (Path(store) / "mlflow.db").exists():
+        raise UsageError(f"store {store!r}: no mlflow.db there (give a run folder with its "
+                         f"SQLite store, or an MLflow URI)")
+    return resolve_tracking_uri(None, Path(store))
+
+
+def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]:
+    """(method, variant): (summary, run id, store URI) of the newest finished run."""
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+    from mlflow.artifacts import download_artifacts
+    from mlflow.tracking import MlflowClient
+
+    newest: dict[tuple[str, str], tuple[int, object, str]] = {}
+    for store in cfg.stores:
+        uri = _uri(store)
+        client = MlflowClient(uri)
+        exp = client.get_experiment_by_name(cfg.suite)
+        if exp is None:
+            continue
+        filt = (f"tags.sim = '{cfg.sim}' and tags.protocol = '{cfg.protocol}' and "
+                "attributes.status = 'FINISHED'")
+        for r in client.search_runs([exp.experiment_id], filter_string=filt,
+                                    max_results=5000):
+            tags = r.data.tags
+            if "mlflow.parentRunId" in tags or "method" not in tags:
+                continue
+            key = (tags["method"], tags.get("variant", "default"))
+            # a plain run beats a matched cohort; then the newest
+            rank = (tags.get("role") != "matched_reference", r.info.start_time)
+            if key not in newest or rank > newest[key][0]:
+                newest[key] = (rank, r, uri)
+    found = {}
+    for key, (_, run, uri) in newest.items():
+        path = download_artifacts(run_id=run.info.run_id, artifact_path="summary.json",
+                                  tracking_uri=uri)
+        summary = json.loads(Path(path).read_text())
+        if not summary.get("run_name"):  # a matched cohort's summary is its own
+            summary["run_name"] = run.info.run_name
+        found[key] = (summary, run.info.run_id, uri)
+    return found
+
+
+def _matched_summary(summary: dict) -> dict:
+    """A matched reference cohort's summary (matched_reference.json) in a run's shape."""
+    tasks = summary["tasks"]
+    n = sum(s["episodes"] for s in tasks.values())
+    return {**summary, "mean_success_rate": sum(s["success_rate"] for s in tasks.values())
+            / len(tasks), "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n}
+
+
+def build_tables(runs: dict[tuple[str, str], dict]) -> list[Table]:
+    return [main_table(runs), rl_table(runs), *ablation_tables(runs),
+            stability_table(NOT_BUILT), multiscale_table(NOT_BUILT)]
+
+
+def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict]) -> Path:
+    out = Path(cfg.output)
+    out.mkdir(parents=True, exist_ok=True)
+    stamp = (f"Written by `{command_line()}` at commit `{git_commit()}` on "
+             f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}")
+    figures = []
+    main = tables[0]
+    if not main.numbers.empty:
+        figures.append(("Success per task, every method", success_bars(
+            main.numbers, out / "fig_success_per_task.png")))
+    families = [(t.key, t.numbers) for t in tables if t.key in
+                ("contact", "egm", "ram", "restoration", "option_set") and t.sources]
+    if families:
+        figures.append(("Ablations: mean success minus full ViTaR's", ablation_deltas(
+            families, out / "fig_ablation_deltas.png")))
+    parts = [f"Suite {cfg.suite}, simulator {cfg.sim}, {cfg.protocol} protocol; from the "
+             f"MLflow stores {', '.join(cfg.stores)}. Each cell: this port's figure (the "
+             "paper's). The runs behind each table are in sources.json and in the CSV beside "
+             "it."]
+    for t in tables:
+        parts += [f"## {t.title}", "", t.shown.to_markdown(), ""]
+        if t.note:
+            parts += [t.note, ""]
+        if t.sources:
+            parts += ["Runs: " + ", ".join(f"`{s}`" for s in t.sources), ""]
+        t.numbers.to_csv(out / f"{t.key}.csv", index=False)
+        (out / f"{t.key}.tex").write_text(f"% {t.title}. {stamp}.\n" + t.shown.to_latex())
+    for title, path in figures:
+        parts += [f"## {title}", "", f"![{title}]({path.name})", ""]
+    (out / "sources.json").write_text(json.dumps(
+        {"command": command_line(), "commit": git_commit(), "stores": cfg.stores,
+         "suite": cfg.suite, "sim": cfg.sim, "protocol": cfg.protocol, "runs": sources},
+        indent=2, sort_keys=True))
+    return publish(out / "report.md", f"The paper's tables on this port ({cfg.suite}, "
+                   f"{cfg.sim})", "\n".join(parts))
+
+
+def run_report(cfg: ReportConfig, echo=print) -> Path:
+    found = find_runs(cfg)
+    if not found:
+        raise UsageError(f"no finished {cfg.protocol}-protocol run of suite {cfg.suite!r} on "
+                         f"{cfg.sim} in the stores {cfg.stores}")
+    runs = {k: (_matched_summary(s) if "timing" not in s and "matched_to" in s else s)
+            for k, (s, _, _) in found.items()}
+    sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri}
+               for (m, v), (s, rid, uri) in found.items()}
+    tables = build_tables(runs)
+    path = write_report(cfg, tables, sources)
+    echo(tables[0].shown.to_markdown())
+    echo(f"report: {path} ({len(tables)} tables, from {len(found)} runs)")
+    if cfg.log:
+        first = cfg.stores[0]
+        home = first if (Path(first) / "mlflow.db").exists() else cfg.output
+        tracker, rid = Tracker.report_run(_uri(first), home, "report",
+                                          f"report__{cfg.suite}__{cfg.sim}",
+                                          {"stores": cfg.stores, "sim": cfg.sim,
+                                           "suite": cfg.suite, "protocol": cfg.protocol})
+        tracker.log_path(rid, path.parent, "report")
+        tracker.client.set_terminated(rid, "FINISHED")
+    return path
+
+
+CONFIG, RUN = ReportConfig, run_report
