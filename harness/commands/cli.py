@@ -23,6 +23,9 @@
     harness report [KEY=VALUE]    the paper's tables and figures from the MLflow stores,
                                   port beside paper (stores=[runs] sim=pybullet
                                   output=docs/results/report)
+    harness nightly [KEY=VALUE]   every method in every sim on the nightly suite against
+                                  its accepted run; report in MLflow; exit 1 on REGRESSED
+                                  (sims=[...] entries=[...] accept=true overrides=[...])
     harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
                                   (host=127.0.0.1 port=8777 or 0 for a free one,
                                   sim=pybullet realism=suite|nominal|physical)
@@ -52,7 +55,7 @@ from harness.commands.config import (
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
            "trials": "harness.commands.trials", "gallery": "harness.commands.gallery",
            "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare",
-           "report": "harness.commands.report"}
+           "report": "harness.commands.report", "nightly": "harness.commands.nightly"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
                      "tracking.uri", "publish"}
 
