@@ -21,7 +21,7 @@ def baselines(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_two_tiny_baselines_run_share_the_demos_and_publish_their_times(tmp_path):
     out = tmp_path / "out"
     res = baselines(f"output_dir={out}", "protocol=smoke", "tasks=[lift_can]", "episodes=2",
-                    "executor=serial", "progress_bar=false", "--methods",
+                    "executor=serial", "progress_bar=false", "videos=0", "--methods",
                     "method=act method.demos=2 method.steps=5",
                     "method=tactile_vla method.demos=2 method.steps=5",
                     "--publish", str(tmp_path / "set.md"), cwd=tmp_path)

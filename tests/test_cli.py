@@ -60,7 +60,8 @@ def test_unknown_command_lists_commands(tmp_path):
 @pytest.mark.slow
 def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     out = tmp_path / "out"
-    res = harness("run", "protocol=smoke", "episodes=2", "executor=serial", f"output_dir={out}",
+    res = harness("run", "protocol=smoke", "episodes=2", "executor=serial", "videos=1",
+                  f"output_dir={out}",
                   "run_name=smoke", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     summary_path = out / "smoke" / "summary.json"
@@ -108,6 +109,20 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
             assert key in m
         names = {a.path for a in client.list_artifacts(c.info.run_id)}
         assert {"episodes.csv", "episodes.json"} <= names
+        # videos=1: the task's first success and first failure, replayed identically, as
+        # MP4 and tactile strip in its run
+        made = summary["videos"][task]
+        journal = [json.loads(line) for line in
+                   (out / "smoke" / "journal.jsonl").read_text().splitlines()]
+        outcomes = {r["success"] for r in journal if r["task"] == task}
+        assert sorted(v["outcome"] for v in made) == sorted(
+            {True: "success", False: "failure"}[o] for o in outcomes)
+        assert all(v["replay_identical"] for v in made)
+        videos = {a.path for a in client.list_artifacts(c.info.run_id, "videos")}
+        for v in made:
+            stem = f"videos/{v['index']:04d}_{v['outcome']}"
+            assert {stem + ".mp4", stem + "_tactile.png"} <= videos
+            assert (out / "smoke" / "videos" / task / f"{stem[7:]}.mp4").stat().st_size > 1000
     assert {a.path for a in client.list_artifacts(p.info.run_id)} >= {"config.json",
                                                                       "summary.json"}
 
@@ -116,6 +131,7 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
 def test_tracking_uri_comes_from_the_environment(tmp_path):
     store = tmp_path / "elsewhere.db"
     res = harness("run", "protocol=smoke", "episodes=1", "tasks=[lift_can]", "executor=serial",
+                  "videos=0",
                   f"output_dir={tmp_path / 'out'}", cwd=tmp_path,
                   env_extra={"MLFLOW_TRACKING_URI": f"sqlite:///{store}"})
     assert res.returncode == 0, res.stderr
@@ -200,7 +216,7 @@ def test_tactile_rejects_an_unknown_simulator_before_writing(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-TINY_VITAR = ["method=vitar", "tasks=[lift_can]", "episodes=3", "executor=serial",
+TINY_VITAR = ["method=vitar", "videos=0", "tasks=[lift_can]", "episodes=3", "executor=serial",
               "method.training_episodes=3", "method.branches.groups=6",
               "method.branches.held_out_groups=2", "method.train.epochs=30"]
 
@@ -252,7 +268,7 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert parent.data.tags["matched_reference_run"] == ref.info.run_id
     assert ref.data.metrics["eval/lift_can/success_rate"] == pytest.approx(
         paired["reference_successes"] / 3)
-    res = harness("run", "tasks=[lift_can]", "episodes=3", f"output_dir={out}",
+    res = harness("run", "tasks=[lift_can]", "episodes=3", "videos=0", f"output_dir={out}",
                   "run_name=plain_reference", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     res = harness("compare", "plain_reference", "latest:role=matched_reference",
@@ -286,6 +302,7 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
 def test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked(tmp_path, method):
     out = tmp_path / "out"
     res = harness("run", f"method={method}", "tasks=[lift_can]", "episodes=2", "executor=serial",
+                  "videos=0",
                   "method.demos=2", "method.steps=20", f"output_dir={out}", "run_name=a",
                   cwd=tmp_path)
     assert res.returncode == 0, res.stderr

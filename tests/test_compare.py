@@ -95,7 +95,7 @@ def test_a_scaled_perception_error_is_the_same_stream_scaled():
         ScriptedSettings(perception_noise=-1.0)
 
 
-DEGRADABLE = ["tasks=[pull_out_key]", "episodes=12", "progress_bar=false"]
+DEGRADABLE = ["tasks=[pull_out_key]", "episodes=12", "progress_bar=false", "videos=0"]
 
 
 @pytest.mark.slow

@@ -18,7 +18,7 @@ from tests.test_cli import harness
 pytestmark = pytest.mark.slow
 
 ARGS = ["tasks=[lift_can,insert_tube]", "episodes=4", "executor=serial", "seed=3",
-        "progress_bar=false"]
+        "progress_bar=false", "videos=0"]
 COMPARED = ("episodes", "successes", "success_rate", "success_ci_low", "success_ci_high",
             "unsafe", "num_errors", "stop_reasons", "mean_progress")
 
@@ -77,7 +77,7 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
 
 def test_resume_refuses_changes_to_what_is_run(tmp_path):
     out = tmp_path / "out"
-    first = harness("run", "episodes=1", "tasks=[lift_can]", "executor=serial",
+    first = harness("run", "episodes=1", "tasks=[lift_can]", "executor=serial", "videos=0",
                     f"output_dir={out}", "run_name=r", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     res = harness("run", "resume=r", "method=expert", f"output_dir={out}", cwd=tmp_path)

@@ -126,6 +126,7 @@ def test_trials_reject_bad_values_before_running(tmp_path, override, needle):
 @pytest.mark.slow
 def test_physical_suite_runs_under_its_profile(tmp_path):
     res = harness("run", "suite=physical", "protocol=smoke", "episodes=1", "executor=serial",
+                  "videos=0",
                   f"output_dir={tmp_path}", "run_name=phys", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     summary = json.loads((tmp_path / "phys" / "summary.json").read_text())

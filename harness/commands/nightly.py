@@ -77,7 +77,7 @@ def run_overrides(cfg: NightlyConfig, plan: dict, entry: str, sim: str, name: st
     spec = plan["entries"][entry]
     ov = [f"suite={plan['suite']}", f"sim={sim}", f"method={spec['method']}",
           *spec.get("overrides", []), f"output_dir={cfg.output_dir}", f"run_name={name}",
-          "progress_bar=false", *cfg.overrides]
+          "progress_bar=false", "videos=0", *cfg.overrides]
     if spec.get("episodes") is not None:
         ov.append(f"episodes={spec['episodes']}")
     if cfg.tracking_uri:

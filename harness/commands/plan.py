@@ -69,6 +69,10 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
     seed = cfg.get("seed")
     if not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    videos = cfg.get("videos", 0)
+    if not isinstance(videos, int) or isinstance(videos, bool) or videos < 0:
+        raise ConfigError(f"videos must be an integer >= 0 (per task, the first N successes "
+                          f"and N failures; 0: none), got {videos!r}")
     workers = cfg["executor"].get("workers")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")

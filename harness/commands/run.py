@@ -33,7 +33,9 @@ from harness.runtime.method import TrainContext
 from harness.runtime.progress import Progress, job_label, say, tracked
 from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
+from harness.runtime.video import VideoJob, choose
 from harness.runtime.worker import WorkerSpec
+from results.compare import same_episode
 from results.stats import matched_start, summarise
 from results.tables import format_matched_table, format_oracle_table, format_run_table
 
@@ -187,6 +189,13 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
         summary["mlflow_matched_reference"] = state.data["matched_reference_run_id"]
     if diagnostics:  # the branch oracle and the selector's held-out diagnostics, per task
         summary["diagnostics"] = diagnostics
+    if cfg.get("videos", 0) and "videos" not in state.data:
+        state.data["videos"] = record_videos(plan, journal, int(cfg["videos"]), run_dir,
+                                             tracker, state.data["children"],
+                                             cfg.get("progress_bar", True), echo)
+        state.save()
+    if state.data.get("videos"):
+        summary["videos"] = state.data["videos"]
     summary_path = run_dir / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     parent_metrics = {f"eval/{t}/success_rate": s["success_rate"]
@@ -270,6 +279,40 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
     diagnostics = {t: r["held_out"] for t, r in report["report"].items()
                    if isinstance(r, dict) and "held_out" in r}
     return replace(plan, worker=replace(plan.worker, method_config=config)), timing, diagnostics
+
+
+def record_videos(plan: Plan, journal: Journal, per_outcome: int, run_dir: Path,
+                  tracker: Tracker, children: dict[str, str], bar: bool, echo) -> dict:
+    """MP4s (and tactile strips) of each task's first successes and failures, replayed from
+    their seeds, saved under videos/ and logged to the task's MLflow run. A replay that does
+    not reproduce its evaluated episode is kept but named as such."""
+    picked = {t: choose(journal.for_task(t), per_outcome) for t in plan.tasks}
+    jobs = [VideoJob(r.task, r.index, r.seed, fps=plan.worker.control_hz or 10.0)
+            for recs in picked.values() for r in recs]
+    done: dict[str, list[dict]] = {t: [] for t in plan.tasks}
+    evaluated = {(r.task, r.index): r for recs in picked.values() for r in recs}
+    for out in tracked(executors.run(plan.executor, plan.worker, jobs, plan.workers),
+                       "recording episode videos", len(jobs), "ep", bar=bar, echo=echo):
+        rec = EpisodeRecord.from_dict(out["record"])
+        original = evaluated[(rec.task, rec.index)]
+        outcome = "success" if original.success else "failure"
+        stem = run_dir / "videos" / rec.task / f"{rec.index:04d}_{outcome}"
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        files = []
+        for suffix, data in ((".mp4", out["mp4"]), ("_tactile.png", out["strip"])):
+            if data:
+                path = stem.parent / (stem.name + suffix)
+                path.write_bytes(data)
+                files.append(path)
+                if rec.task in children:
+                    tracker.log_path(children[rec.task], path, "videos")
+        same = same_episode(rec, original)
+        if not same:
+            echo(f"video of {rec.task}#{rec.index}: the replay differs from the evaluated "
+                 f"episode ({rec.stop_reason} vs {original.stop_reason})")
+        done[rec.task].append({"index": rec.index, "outcome": outcome, "replay_identical": same,
+                               "files": [str(p.relative_to(run_dir)) for p in files]})
+    return {t: sorted(v, key=lambda d: d["index"]) for t, v in done.items()}
 
 
 def matched_reference(plan: Plan, wanted: list[EpisodeJob], cache_dir: Path, bar: bool,

@@ -22,6 +22,7 @@ run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
 resume: null        # a run name or folder under output_dir to continue
 progress_bar: true
 publish: null       # a Markdown file to write the run's tables to, stamped (docs/results/...)
+videos: 2           # per task, MP4s of the first N successes and N failures (0: none)
 
 rollout:
   chunk_size: 8       # H: steps in a base chunk

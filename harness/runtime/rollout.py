@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -129,8 +130,10 @@ def check_chunk(chunk: np.ndarray, cfg: RolloutConfig) -> np.ndarray:
 
 
 def run_episode(sim: SimAdapter, task: Task, method: Method, base: BasePolicy, seed: int,
-                cfg: RolloutConfig | None = None) -> EpisodeRecord:
-    """Run one episode to success, an early stop, or the horizon; errors become failures."""
+                cfg: RolloutConfig | None = None,
+                watch: Callable[[Observation], None] | None = None) -> EpisodeRecord:
+    """Run one episode to success, an early stop, or the horizon; errors become failures.
+    `watch` sees each decision's observation (episode videos); it must not change it."""
     cfg = cfg or RolloutConfig()
     t0 = time.perf_counter()
     progress = Progress()
@@ -142,6 +145,8 @@ def run_episode(sim: SimAdapter, task: Task, method: Method, base: BasePolicy, s
         stop = None
         while progress.steps < task.horizon and stop is None:
             obs = observe(sim, task, ep)
+            if watch is not None:
+                watch(obs)
             base_chunk = np.asarray(base.act(obs), dtype=float)
             seen = replace(obs, contacts=engine_contacts(sim)) if method.privileged else obs
             chunk = check_chunk(method.act(seen, base_chunk), cfg)
