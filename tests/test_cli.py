@@ -23,7 +23,7 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
 
 
 @pytest.mark.parametrize("override,needle", [
-    ("suite=univtak", "unknown suite 'univtak'; valid: physical, univtac"),
+    ("suite=univtak", "unknown suite 'univtak'; valid: nightly, physical, univtac"),
     ("realism=mars", "unknown realism 'mars'; valid: nominal, physical"),
     ("method=vitarr", "unknown method 'vitarr'; valid: "),
     ("sim=gazebo", "unknown sim 'gazebo'; valid: maniskill, pybullet, robosuite"),
