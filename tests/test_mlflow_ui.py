@@ -39,10 +39,10 @@ def free_port() -> int:
 @pytest.fixture()
 def store(tmp_path: Path) -> Path:
     out = tmp_path / "out"
-    for method in ("reference", "expert"):
+    for method, videos in (("reference", 1), ("expert", 0)):  # the test opens the first's
         res = harness("run", f"method={method}", "protocol=smoke", "tasks=[lift_can]",
-                      "episodes=2", "videos=1", "executor=serial", f"output_dir={out}",
-                      f"run_name={method}_smoke", cwd=tmp_path)
+                      "episodes=2", f"videos={videos}", "executor=serial",
+                      f"output_dir={out}", f"run_name={method}_smoke", cwd=tmp_path)
         assert res.returncode == 0, res.stderr
     return out
 

@@ -1,5 +1,6 @@
-"""`harness nightly`: the first night is accepted, an unchanged night is identical, and a
-reference with doubled perception noise is caught (exit 1), with the report in MLflow."""
+"""`harness nightly`: the first night is accepted, and a reference with doubled perception
+noise is caught (exit 1), with the report in MLflow. (An unchanged rerun compares as
+identical: tests/test_compare.py.)"""
 
 from __future__ import annotations
 
@@ -13,17 +14,13 @@ NIGHT = ["sims=[pybullet]", "entries=[reference]"]
 
 
 @pytest.mark.slow
-def test_nightly_accepts_then_holds_then_catches_a_degraded_base(tmp_path):
+def test_nightly_accepts_then_catches_a_degraded_base(tmp_path):
     out = tmp_path / "out"
     first = harness("nightly", *NIGHT, f"output_dir={out}", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     assert "| pybullet | reference | NEW |" in first.stdout
     accepted = json.loads((out / "nightly" / "accepted.json").read_text())
     assert list(accepted) == ["pybullet/reference"]
-
-    same = harness("nightly", *NIGHT, f"output_dir={out}", cwd=tmp_path)
-    assert same.returncode == 0, same.stderr
-    assert "| pybullet | reference | HELD (identical) |" in same.stdout
 
     worse = harness("nightly", *NIGHT, "overrides=[base.perception_noise=2]",
                     f"output_dir={out}", cwd=tmp_path)
@@ -41,7 +38,7 @@ def test_nightly_accepts_then_holds_then_catches_a_degraded_base(tmp_path):
     client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("nightly_reports").experiment_id],
                               order_by=["attributes.start_time DESC"])
-    assert len(runs) == 3 and runs[0].data.tags["verdict/pybullet/reference"] == "REGRESSED"
+    assert len(runs) == 2 and runs[0].data.tags["verdict/pybullet/reference"] == "REGRESSED"
     assert runs[0].data.metrics["regressions"] == 1
     names = {a.path for a in client.list_artifacts(runs[0].info.run_id, "nightly")}
     assert {"nightly/report.md", "nightly/report.json"} <= names
