@@ -287,7 +287,8 @@ def record_videos(plan: Plan, journal: Journal, per_outcome: int, run_dir: Path,
     their seeds, saved under videos/ and logged to the task's MLflow run. A replay that does
     not reproduce its evaluated episode is kept but named as such."""
     picked = {t: choose(journal.for_task(t), per_outcome) for t in plan.tasks}
-    jobs = [VideoJob(r.task, r.index, r.seed, fps=plan.worker.control_hz or 10.0)
+    fps = plan.worker.realism.get("control_hz") or plan.worker.control_hz  # one frame/decision
+    jobs = [VideoJob(r.task, r.index, r.seed, fps=fps)
             for recs in picked.values() for r in recs]
     done: dict[str, list[dict]] = {t: [] for t in plan.tasks}
     evaluated = {(r.task, r.index): r for recs in picked.values() for r in recs}
