@@ -268,6 +268,14 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert parent.data.tags["matched_reference_run"] == ref.info.run_id
     assert ref.data.metrics["eval/lift_can/success_rate"] == pytest.approx(
         paired["reference_successes"] / 3)
+    # with no plain reference run in the store, the report's reference row is the cohort
+    res = harness("report", f"stores=[{out}]", f"output={tmp_path / 'report0'}", "log=false",
+                  cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    import pandas as pd
+
+    cohort = pd.read_csv(tmp_path / "report0" / "main.csv")
+    assert set(cohort[cohort["row"] == "reference"]["run"]) == {"v1__matched_reference"}
     res = harness("run", "tasks=[lift_can]", "episodes=3", "videos=0", f"output_dir={out}",
                   "run_name=plain_reference", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
@@ -284,7 +292,6 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert "| reference / OpenVLA-OFT (ref.) |" in text and "| Full ViTaR " in text
     rate = paired["reference_successes"] / 3
     assert f"| {rate:.2f} (0.21) " in text  # the reference's lift_can beside the paper's
-    import pandas as pd
 
     main = pd.read_csv(report / "main.csv")
     ref_row = main[(main["row"] == "reference") & (main["column"] == "lift_can")].iloc[0]

@@ -69,7 +69,7 @@ def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]
     from mlflow.artifacts import download_artifacts
     from mlflow.tracking import MlflowClient
 
-    newest: dict[tuple[str, str], tuple[int, object, str]] = {}
+    newest: dict[tuple[str, str], tuple[tuple[bool, int], object, str]] = {}
     for store in cfg.stores:
         uri = _uri(store)
         client = MlflowClient(uri)
@@ -92,19 +92,8 @@ def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]
     for key, (_, run, uri) in newest.items():
         path = download_artifacts(run_id=run.info.run_id, artifact_path="summary.json",
                                   tracking_uri=uri)
-        summary = json.loads(Path(path).read_text())
-        if not summary.get("run_name"):  # a matched cohort's summary is its own
-            summary["run_name"] = run.info.run_name
-        found[key] = (summary, run.info.run_id, uri)
+        found[key] = (json.loads(Path(path).read_text()), run.info.run_id, uri)
     return found
-
-
-def _matched_summary(summary: dict) -> dict:
-    """A matched reference cohort's summary (matched_reference.json) in a run's shape."""
-    tasks = summary["tasks"]
-    n = sum(s["episodes"] for s in tasks.values())
-    return {**summary, "mean_success_rate": sum(s["success_rate"] for s in tasks.values())
-            / len(tasks), "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n}
 
 
 def build_tables(runs: dict[tuple[str, str], dict]) -> list[Table]:
@@ -154,8 +143,7 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
     if not found:
         raise UsageError(f"no finished {cfg.protocol}-protocol run of suite {cfg.suite!r} on "
                          f"{cfg.sim} in the stores {cfg.stores}")
-    runs = {k: (_matched_summary(s) if "timing" not in s and "matched_to" in s else s)
-            for k, (s, _, _) in found.items()}
+    runs = {k: s for k, (s, _, _) in found.items()}
     sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri}
                for (m, v), (s, rid, uri) in found.items()}
     tables = build_tables(runs)

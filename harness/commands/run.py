@@ -352,15 +352,35 @@ def log_matched_reference(tracker: Tracker, exp_id: str, run_name: str, parent: 
     for t in plan.tasks:
         recs = sorted((r for r in ref if r.task == t), key=lambda r: r.index)
         stats[t] = summarise(recs)
-        tracker.log_task(exp_id, rid, name, t, stats[t], recs, ref_tags, ref_cfg)
-    path = run_dir / "matched_reference.json"
-    path.write_text(json.dumps({"run_name": name, "matched_to": run_name, "tasks": stats},
-                               indent=2, sort_keys=True))
+        stats[t]["mlflow_run_id"] = tracker.log_task(exp_id, rid, name, t, stats[t], recs,
+                                                     ref_tags, ref_cfg)
+    summary = {**summary_of(plan, ref_cfg, name, stats), "matched_to": run_name}
+    # a summary.json like any run's (harness report reads it), in a folder of its own
+    path = run_dir / "matched_reference" / "summary.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=2, sort_keys=True))
     metrics = {f"eval/{t}/success_rate": st["success_rate"] for t, st in stats.items()}
-    metrics["eval/mean_success_rate"] = sum(metrics.values()) / len(metrics)
+    metrics["eval/mean_success_rate"] = summary["mean_success_rate"]
+    metrics["eval/unsafe_rate"] = summary["unsafe_rate"]
     tracker.finish_parent(rid, metrics, path)
     tracker.client.set_tag(parent, "matched_reference_run", rid)
     return rid
+
+
+def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> dict:
+    """A run's summary from its per-task statistics (results.stats.summarise): what it ran
+    and the totals over its tasks."""
+    n = sum(s["episodes"] for s in tasks.values())
+    return {
+        "run_name": run_name,
+        "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
+        "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
+        "episodes_per_task": plan.episodes,
+        "tasks": tasks,
+        "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),
+        "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n if n else 0.0,
+        "num_errors": sum(s["num_errors"] for s in tasks.values()),
+    }
 
 
 def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri: str,
@@ -370,16 +390,6 @@ def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri:
         stats = summarise(journal.for_task(t))
         stats["mlflow_run_id"] = state.data["children"].get(t)
         tasks[t] = stats
-    n = sum(s["episodes"] for s in tasks.values())
-    return {
-        "run_name": state.data["run_name"],
-        "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
-        "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
-        "episodes_per_task": plan.episodes,
-        "tasks": tasks,
-        "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),
-        "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n if n else 0.0,
-        "num_errors": sum(s["num_errors"] for s in tasks.values()),
-        "mlflow": {"tracking_uri": uri, "parent_run_id": state.data["parent_run_id"]},
-        "wall_seconds_this_session": wall_seconds,
-    }
+    return {**summary_of(plan, cfg, state.data["run_name"], tasks),
+            "mlflow": {"tracking_uri": uri, "parent_run_id": state.data["parent_run_id"]},
+            "wall_seconds_this_session": wall_seconds}
