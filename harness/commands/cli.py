@@ -115,20 +115,28 @@ def cmd_ui(overrides: list[str]) -> int:
     return 0  # not reached
 
 
+def positional_settings(module, name: str, args: list[str]) -> list[str]:
+    """A command whose module names POSITIONAL settings (compare: its runs a, b) takes them
+    as bare arguments, in order. An argument is a KEY=VALUE setting only when KEY is one of
+    its settings: a run's name may itself hold '=' (tactile=True, latest:method=...)."""
+    names = getattr(module, "POSITIONAL", ())
+    if not names:
+        return args
+    keys = {f.name for f in dataclasses.fields(module.CONFIG)}
+    is_setting = ["=" in a and a.partition("=")[0] in keys for a in args]
+    bare = [a for a, s in zip(args, is_setting) if not s]
+    if len(bare) > len(names):
+        raise UsageError(f"{name} takes {len(names)} positional arguments "
+                         f"({', '.join(names)}), got {len(bare)}: {bare}")
+    return [f"{k}={v}" for k, v in zip(names, bare)] + [
+        a for a, s in zip(args, is_setting) if s]
+
+
 def cmd_report(name: str, overrides: list[str]) -> int:
     """A report command: its config composed and validated before anything runs. Its RUN
     may return an exit status (compare: 1 on a regression)."""
     module = importlib.import_module(REPORTS[name])
-    if name == "compare":  # its two runs are positional: compare A B [KEY=VALUE ...]
-        # (a run's name may hold '=' (variant tactile=True, latest:method=...): an
-        # argument is a setting only when it starts with one of the settings' names)
-        keys = {f.name for f in dataclasses.fields(module.CONFIG)}
-        is_setting = ["=" in ov and ov.partition("=")[0] in keys for ov in overrides]
-        runs = [ov for ov, s in zip(overrides, is_setting) if not s]
-        if len(runs) > 2:
-            raise UsageError(f"compare takes two runs, got {len(runs)}: {runs}")
-        overrides = [f"{k}={v}" for k, v in zip("ab", runs)] + [
-            ov for ov, s in zip(overrides, is_setting) if s]
+    overrides = positional_settings(module, name, overrides)
     cfg = module.CONFIG(**compose_command(module.CONFIG, overrides, name))
     cfg.validate()
     status = module.RUN(cfg)  # the others return the path of what they wrote

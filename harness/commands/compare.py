@@ -172,3 +172,4 @@ def run_compare(cfg: CompareConfig) -> int:
 
 
 CONFIG, RUN = CompareConfig, run_compare
+POSITIONAL = ("a", "b")  # harness compare A B [KEY=VALUE ...]
