@@ -294,7 +294,7 @@ def record_videos(plan: Plan, journal: Journal, per_outcome: int, run_dir: Path,
     evaluated = {(r.task, r.index): r for recs in picked.values() for r in recs}
     for out in tracked(executors.run(plan.executor, plan.worker, jobs, plan.workers),
                        "recording episode videos", len(jobs), "ep", bar=bar, echo=echo):
-        rec = EpisodeRecord.from_dict(out["record"])
+        rec = out["record"]
         original = evaluated[(rec.task, rec.index)]
         outcome = "success" if original.success else "failure"
         stem = run_dir / "videos" / rec.task / f"{rec.index:04d}_{outcome}"

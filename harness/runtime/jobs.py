@@ -5,11 +5,12 @@ collection), so a new method adds jobs without touching the workers or the execu
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from harness.kernel.sim import SimAdapter
-from harness.kernel.types import EpisodeRecord
+from harness.kernel.types import EpisodeRecord, Observation
 from harness.runtime.bases import BasePolicy
 from harness.runtime.method import Method
 from harness.runtime.rollout import RolloutConfig, run_episode
@@ -54,9 +55,14 @@ class EpisodeJob(Job):
     seed: int
 
     def run(self, ctx: WorkerContext) -> EpisodeRecord:
+        return self.episode(ctx)
+
+    def episode(self, ctx: WorkerContext,
+                watch: Callable[[Observation], None] | None = None) -> EpisodeRecord:
+        """The episode on the worker; `watch` sees each decision's observation."""
         if ctx.method is None:
             raise RuntimeError("an episode job needs a worker built with a method")
         rec = run_episode(ctx.sim, ctx.task(self.task), ctx.method, ctx.base, self.seed,
-                          ctx.rollout)
+                          ctx.rollout, watch=watch)
         rec.index = self.index
         return rec

@@ -20,8 +20,7 @@ import cv2
 import numpy as np
 
 from harness.kernel.types import PADS, EpisodeRecord, Observation
-from harness.runtime.jobs import Job, WorkerContext
-from harness.runtime.rollout import run_episode
+from harness.runtime.jobs import EpisodeJob, WorkerContext
 from harness.tactile.strip import render_strip
 
 CAPTION = 16  # px above the panels
@@ -75,21 +74,16 @@ def encode_png(rgb: np.ndarray) -> bytes:
 
 
 @dataclass(frozen=True)
-class VideoJob(Job):
-    """One evaluated episode again, recorded: {record, mp4 bytes, strip png bytes}."""
+class VideoJob(EpisodeJob):
+    """An evaluated episode again, recorded: {record, mp4 bytes, strip png bytes}."""
 
     label: ClassVar[str] = "episode videos"
 
-    task: str
-    index: int
-    seed: int
     width: int = 160
     height: int = 128
     fps: float = 10.0
 
     def run(self, ctx: WorkerContext) -> dict[str, Any]:
-        if ctx.method is None:
-            raise RuntimeError("a video job needs a worker built with a method")
         frames: list[np.ndarray] = []
         readings: list[tuple[str, Any]] = []
 
@@ -99,10 +93,8 @@ class VideoJob(Job):
             if obs.tactile is not None:
                 readings.append((f"step {obs.step}", obs.tactile))
 
-        rec = run_episode(ctx.sim, ctx.task(self.task), ctx.method, ctx.base, self.seed,
-                          ctx.rollout, watch=watch)
-        rec.index = self.index
+        rec = self.episode(ctx, watch)
         picks = np.linspace(0, len(readings) - 1, min(STRIP_FRAMES, len(readings))).round()
         strip = render_strip([readings[int(i)] for i in picks]) if readings else None
-        return {"record": rec.to_dict(), "mp4": encode_mp4(frames, self.fps) if frames else b"",
+        return {"record": rec, "mp4": encode_mp4(frames, self.fps) if frames else b"",
                 "strip": encode_png(strip) if strip is not None else b""}
