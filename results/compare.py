@@ -28,6 +28,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from harness.kernel.types import EpisodeRecord
+from results.stats import wilson_interval
 
 VERDICTS = ("IMPROVED", "HELD", "REGRESSED", "UNDERPOWERED")
 IGNORED_FIELDS = ("seconds",)  # wall time differs between two runs of the same episode
@@ -41,13 +42,6 @@ def same_episode(a: EpisodeRecord, b: EpisodeRecord) -> bool:
     return da == db
 
 
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    from statsmodels.stats.proportion import proportion_confint
-
-    lo, hi = proportion_confint(k, n, alpha=1 - 0.95, method="wilson")
-    return float(lo), float(hi)
-
-
 def newcombe_paired_interval(both: int, a_only: int, b_only: int, neither: int
                              ) -> tuple[float, float]:
     """Newcombe's (1998) method-10 95% interval for p_b - p_a over matched pairs: the
@@ -57,8 +51,8 @@ def newcombe_paired_interval(both: int, a_only: int, b_only: int, neither: int
     if n == 0:
         raise ValueError("no matched pairs")
     pa, pb = (both + a_only) / n, (both + b_only) / n
-    la, ua = _wilson(both + a_only, n)
-    lb, ub = _wilson(both + b_only, n)
+    la, ua = wilson_interval(both + a_only, n)
+    lb, ub = wilson_interval(both + b_only, n)
     margins = ((both + a_only), (b_only + neither), (both + b_only), (a_only + neither))
     phi = 0.0
     if min(margins) > 0:  # phi is 0 when a margin is empty (Newcombe's convention)

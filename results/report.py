@@ -60,7 +60,6 @@ METRICS: dict[str, tuple[str, Callable[[Summary], float | None], str]] = {
     "pres": ("Pres.", lambda s: pooled_matched(s, "pres"), "rate"),
     "unsafe": ("Unsafe.", lambda s: s["unsafe_rate"], "rate"),
     "avg": ("Avg. (%)", lambda s: 100 * s["mean_success_rate"], "percent"),
-    "mean": ("Avg. (%)", lambda s: 100 * s["mean_success_rate"], "percent"),
     "p_gt_b": ("P>B", lambda s: held_out(s, "p_gt_b"), "rate"),
     "b_gt_n": ("B>N", lambda s: held_out(s, "b_gt_n"), "rate"),
     "fpr_at_80_recall": ("FPR@80", lambda s: held_out(s, "fpr_at_80_recall"), "rate"),
