@@ -26,7 +26,7 @@ from harness.commands.config import UsageError
 from harness.commands.publish import publish
 from harness.kernel.types import EpisodeRecord
 from harness.runtime.journal import Journal
-from harness.runtime.tracking import resolve_tracking_uri
+from harness.runtime.tracking import method_runs, resolve_tracking_uri
 from results.compare import Comparison, compare_records, format_comparison
 
 RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism", "role")
@@ -111,11 +111,7 @@ def _latest(client, spec: str):
         wanted[key] = value
     filt = " and ".join([f"tags.{k} = '{v}'" for k, v in wanted.items()]
                         + ["attributes.status = 'FINISHED'"])
-    experiments = [e.experiment_id for e in client.search_experiments()]
-    runs = [r for r in client.search_runs(experiments, filter_string=filt,
-                                          order_by=["attributes.start_time DESC"])
-            if "mlflow.parentRunId" not in r.data.tags and "task" not in r.data.tags
-            and "method" in r.data.tags]
+    runs = method_runs(client, [e.experiment_id for e in client.search_experiments()], filt)
     if not runs:
         raise UsageError(f"no finished run matches {spec!r} in {client.tracking_uri}")
     return runs[0]
@@ -137,10 +133,8 @@ def load_run(ref: str, cfg: CompareConfig) -> LoadedRun:
             return _from_mlflow(client, client.get_run(ref))
         except MlflowException:
             pass
-    experiments = [e.experiment_id for e in client.search_experiments()]
-    named = [r for r in client.search_runs(experiments,
-                                           filter_string=f"attributes.run_name = '{ref}'")
-             if "mlflow.parentRunId" not in r.data.tags]
+    named = method_runs(client, [e.experiment_id for e in client.search_experiments()],
+                        f"attributes.run_name = '{ref}'")
     if named:
         return _from_mlflow(client, named[0])
     folders = sorted(p.parent.name for p in Path(cfg.output_dir).glob("*/journal.jsonl"))

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from harness.commands.config import UsageError
 from harness.commands.publish import command_line, publish
-from harness.runtime.tracking import Tracker, git_commit, resolve_tracking_uri
+from harness.runtime.tracking import Tracker, git_commit, method_runs, resolve_tracking_uri
 from results.figures import ablation_deltas, success_bars
 from results.report import (
     Table,
@@ -78,11 +78,8 @@ def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]
             continue
         filt = (f"tags.sim = '{cfg.sim}' and tags.protocol = '{cfg.protocol}' and "
                 "attributes.status = 'FINISHED'")
-        for r in client.search_runs([exp.experiment_id], filter_string=filt,
-                                    max_results=5000):
+        for r in method_runs(client, [exp.experiment_id], filt):
             tags = r.data.tags
-            if "mlflow.parentRunId" in tags or "method" not in tags:
-                continue
             key = (tags["method"], tags.get("variant", "default"))
             # a plain run beats a matched cohort; then the newest
             rank = (tags.get("role") != "matched_reference", r.info.start_time)

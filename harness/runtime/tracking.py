@@ -32,6 +32,15 @@ def resolve_tracking_uri(configured: str | None, output_dir: Path) -> str:
     return f"sqlite:///{(Path(output_dir).resolve() / 'mlflow.db')}"
 
 
+def method_runs(client, experiment_ids: list[str], filter_string: str = "") -> list:
+    """The parent runs `harness run` makes (tagged with a method, with no parent), newest
+    first: not their per-task children, not the reports' runs."""
+    runs = client.search_runs(experiment_ids, filter_string=filter_string, max_results=5000,
+                              order_by=["attributes.start_time DESC"])
+    return [r for r in runs if "mlflow.parentRunId" not in r.data.tags
+            and "method" in r.data.tags]
+
+
 def git_commit() -> str:
     root = Path(__file__).resolve().parents[2]
     try:
