@@ -35,5 +35,6 @@ def main() -> None:
     if args.publish:
         print(f"published: {publish(args.publish, title, table, notes)}")
 
+
 if __name__ == "__main__":
     main()
