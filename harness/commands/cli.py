@@ -55,7 +55,9 @@ from harness.commands.config import (
 REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tactile",
            "trials": "harness.commands.trials", "gallery": "harness.commands.gallery",
            "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare",
-           "report": "harness.commands.report", "nightly": "harness.commands.nightly"}
+           "report": "harness.commands.report", "nightly": "harness.commands.nightly",
+           "stability": "harness.commands.stability",
+           "multiscale": "harness.commands.multiscale"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
                      "tracking.uri", "publish"}
 

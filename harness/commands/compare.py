@@ -16,21 +16,16 @@ REGRESSED (for CI and cron), 2 for a bad argument.
 from __future__ import annotations
 
 import json
-import os
-import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from harness.commands.config import UsageError
 from harness.commands.publish import publish
+from harness.commands.runs import client_for, download, mlflow_run
 from harness.kernel.types import EpisodeRecord
 from harness.runtime.journal import Journal
-from harness.runtime.tracking import method_runs, resolve_tracking_uri
 from results.compare import Comparison, compare_records, format_comparison
-
-RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism", "role")
-RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
 
 @dataclass
@@ -71,16 +66,7 @@ def _from_folder(folder: Path) -> LoadedRun:
     return LoadedRun(folder.name, by_task)
 
 
-def _client(cfg: CompareConfig):
-    from mlflow.tracking import MlflowClient
-
-    return MlflowClient(resolve_tracking_uri(cfg.tracking_uri, Path(cfg.output_dir)))
-
-
 def _from_mlflow(client, run) -> LoadedRun:
-    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # one per task
-    from mlflow.artifacts import download_artifacts
-
     children = client.search_runs(
         [run.info.experiment_id],
         filter_string=f"tags.mlflow.parentRunId = '{run.info.run_id}'")
@@ -90,9 +76,7 @@ def _from_mlflow(client, run) -> LoadedRun:
             task = c.data.tags.get("task")
             if task is None:
                 continue
-            path = download_artifacts(run_id=c.info.run_id, artifact_path="episodes.json",
-                                      dst_path=str(Path(tmp) / c.info.run_id),
-                                      tracking_uri=client.tracking_uri)
+            path = download(client, c.info.run_id, "episodes.json", Path(tmp) / c.info.run_id)
             by_task[task] = [EpisodeRecord.from_dict(d)
                              for d in json.loads(Path(path).read_text())]
     if not by_task:
@@ -101,47 +85,16 @@ def _from_mlflow(client, run) -> LoadedRun:
     return LoadedRun(run.info.run_name or run.info.run_id, dict(sorted(by_task.items())))
 
 
-def _latest(client, spec: str):
-    wanted: dict[str, str] = {}
-    for part in filter(None, spec.removeprefix("latest").removeprefix(":").split(",")):
-        key, sep, value = part.partition("=")
-        if not sep or key not in RUN_TAGS:
-            raise UsageError(f"bad run {spec!r}: {part!r} is not TAG=VALUE with a tag in "
-                             f"{', '.join(RUN_TAGS)}")
-        wanted[key] = value
-    filt = " and ".join([f"tags.{k} = '{v}'" for k, v in wanted.items()]
-                        + ["attributes.status = 'FINISHED'"])
-    runs = method_runs(client, [e.experiment_id for e in client.search_experiments()], filt)
-    if not runs:
-        raise UsageError(f"no finished run matches {spec!r} in {client.tracking_uri}")
-    return runs[0]
-
-
 def load_run(ref: str, cfg: CompareConfig) -> LoadedRun:
     """A run's episodes by task, from whatever names it (the module's docstring)."""
-    if ref == "latest" or ref.startswith("latest:"):
-        client = _client(cfg)
-        return _from_mlflow(client, _latest(client, ref))
-    for folder in (Path(ref), Path(cfg.output_dir) / ref):
-        if (folder / "journal.jsonl").exists():
-            return _from_folder(folder)
-    client = _client(cfg)
-    if RUN_ID.match(ref):
-        from mlflow.exceptions import MlflowException
-
-        try:
-            return _from_mlflow(client, client.get_run(ref))
-        except MlflowException:
-            pass
-    named = method_runs(client, [e.experiment_id for e in client.search_experiments()],
-                        f"attributes.run_name = '{ref}'")
-    if named:
-        return _from_mlflow(client, named[0])
+    if not ref.startswith("latest"):
+        for folder in (Path(ref), Path(cfg.output_dir) / ref):
+            if (folder / "journal.jsonl").exists():
+                return _from_folder(folder)
+    client = client_for(cfg.output_dir, cfg.tracking_uri)
     folders = sorted(p.parent.name for p in Path(cfg.output_dir).glob("*/journal.jsonl"))
-    raise UsageError(
-        f"no run {ref!r}: not a run folder (runs under {cfg.output_dir}: "
-        f"{', '.join(folders) or 'none'}), nor an MLflow run id or run name in "
-        f"{client.tracking_uri}; or name one as latest:method=...,sim=...")
+    hint = f"; nor a run folder (runs under {cfg.output_dir}: {', '.join(folders) or 'none'})"
+    return _from_mlflow(client, mlflow_run(client, ref, hint))
 
 
 def compare_runs(cfg: CompareConfig) -> tuple[Comparison, str]:

@@ -22,8 +22,8 @@ tick and keeps its state in snapshots, without knowing the tactile model.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from contextlib import AbstractContextManager
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
@@ -114,6 +114,8 @@ class PadSensor(Protocol):
     def get_state(self) -> Any: ...
     def set_state(self, state: Any) -> None: ...
     def reading(self) -> Any: ...
+    # noise_stream: extra key of the image and marker noise (see SimAdapter.noise_stream)
+    noise_stream: tuple[int, ...]
 
 
 # What an adapter's kinematics hook yields: q -> (grasp pose at q, its Jacobian, lazily).
@@ -137,6 +139,10 @@ class SimAdapter(ABC):
         self.step_count = 0
         self.tick_count = 0  # engine control periods (= step_count on the ideal robot)
         self.gripper_command = GRIPPER_MAX
+        # An extra key of every seeded noise stream (proprioceptive, tactile image, marker):
+        # () is the streams runs have always had; a repeated branch from a restored state
+        # draws fresh noise under another key (see noise()). Not part of a snapshot.
+        self.noise_stream: tuple[int, ...] = ()
         self._scene: Scene | None = None
         self._prev_poses: dict[str, Pose] = {}
         # Readings of the current engine state (state, contacts): tasks, safety checks and
@@ -314,8 +320,29 @@ class SimAdapter(ABC):
         std = self.config.actuation.ee_noise_m
         if std <= 0:
             return robot
-        noise = np.random.default_rng([self.step_count, 7]).normal(0.0, std, 3)
+        noise = np.random.default_rng([self.step_count, 7, *self.noise_stream]).normal(
+            0.0, std, 3)
         return replace(robot, ee_pose=Pose(robot.ee_pose.p + noise, robot.ee_pose.q))
+
+    @contextmanager
+    def noise(self, stream: int) -> Iterator[None]:
+        """Within the block, the sensor and proprioceptive noise come from stream `stream`
+        (0: the usual streams), so the same restored state can be repeated under fresh
+        noise; the usual streams come back after it."""
+        if not isinstance(stream, int) or stream < 0:
+            raise ValueError(f"noise stream must be an integer >= 0, got {stream!r}")
+        key = () if stream == 0 else (stream,)
+        saved = self.noise_stream
+        self._set_noise_stream(key)
+        try:
+            yield
+        finally:
+            self._set_noise_stream(saved)
+
+    def _set_noise_stream(self, key: tuple[int, ...]) -> None:
+        self.noise_stream = key
+        if self.sensor is not None:
+            self.sensor.noise_stream = key
 
     def hold(self, steps: int = 1) -> None:
         """Zero motion with the current gripper command (settling, waiting)."""

@@ -169,31 +169,77 @@ def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpe
 def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                   cfg: RolloutConfig, step: int, event: str, index: int) -> BranchGroup:
     """The group at `step` of the base's run on spec.seed: every choice from one state."""
-    ep = start_episode(sim, task, base, spec.seed, cfg)
-    progress = follow_base(sim, task, ep, base, cfg, step)
-    obs = observe(sim, task, ep)
-    saved = _fork(ep, base)  # the episode's and the base's state, restored with the engine
-    probe = base.fork()  # forks are closed after use: a remote base's are server sessions
-    decision = Decision(progress.steps, task.horizon, obs.tactile.m.tolist(),
-                        obs.tactile.z.tolist(), obs.proprio().tolist(),
-                        np.asarray(probe.act(obs), dtype=float).tolist(),
-                        float(sim.gripper_command), event)
-    probe.close()
-    snap = sim.snapshot()
-    before, touch = sim.state().pose_vector(), _touching(sim)
-    group = BranchGroup(task.name, index, spec.seed, decision)
-    choices = [np.zeros(7)] + [np.asarray(d, dtype=float) for d in spec.residuals]
-    budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
-    for k, delta in enumerate(choices):
-        sim.restore(snap)
-        err = float(np.max(np.abs(sim.state().pose_vector() - before)))
-        ep_k, base_k = _fork(*saved)
-        group.branches.append(_run_branch(sim, task, ep_k, base_k, k, delta, spec, budget,
-                                          progress.steps, cfg, err, _touching(sim) == touch))
-        base_k.close()
-    saved[1].close()
-    sim.release(snap)
+    with DecisionState(sim, task, base, spec, cfg, step, event) as state:
+        group = BranchGroup(task.name, index, spec.seed, state.decision)
+        for k, delta in enumerate(state.choices(spec.residuals)):
+            group.branches.append(state.branch(k, delta))
     return group
+
+
+def repeat_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                 cfg: RolloutConfig, decision: Decision, index: int, repeats: int
+                 ) -> list[BranchGroup]:
+    """The group at a recorded decision, collected `repeats` times from the same restored
+    state: repeat r under noise stream r (0: the streams it was collected with), its
+    branches in an order drawn for (group, r) - the stability protocol's repetitions."""
+    out = []
+    with DecisionState(sim, task, base, spec, cfg, decision.step, decision.event) as state:
+        choices = state.choices(spec.residuals)
+        for r in range(repeats):
+            order = task_rng(task.name, spec.seed, "repeat", index, r).permutation(len(choices))
+            with sim.noise(r):
+                ran = {int(k): state.branch(int(k), choices[k]) for k in order}
+            out.append(BranchGroup(task.name, index, spec.seed, state.decision,
+                                   [ran[k] for k in range(len(choices))]))
+    return out
+
+
+class DecisionState:
+    """A decision point of the base's run on spec.seed, held restorable: `branch` runs one
+    choice from it (restored and checked first), as often as asked. Used as a context
+    manager, so the snapshot and the base's forks are released."""
+
+    def __init__(self, sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                 cfg: RolloutConfig, step: int, event: str) -> None:
+        self.sim, self.task, self.spec, self.cfg = sim, task, spec, cfg
+        ep = start_episode(sim, task, base, spec.seed, cfg)
+        self.steps = follow_base(sim, task, ep, base, cfg, step).steps
+        self.obs = observe(sim, task, ep)
+        self._saved = _fork(ep, base)  # episode and base state, restored with the engine
+        probe = base.fork()  # forks are closed after use: a remote base's are server sessions
+        self.decision = Decision(self.steps, task.horizon, self.obs.tactile.m.tolist(),
+                                 self.obs.tactile.z.tolist(), self.obs.proprio().tolist(),
+                                 np.asarray(probe.act(self.obs), dtype=float).tolist(),
+                                 float(sim.gripper_command), event)
+        probe.close()
+        self._snap = sim.snapshot()
+        self._before, self._touch = sim.state().pose_vector(), _touching(sim)
+        self._budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
+
+    @staticmethod
+    def choices(residuals) -> list[np.ndarray]:
+        """The base (no residual) first, then each residual."""
+        return [np.zeros(7)] + [np.asarray(d, dtype=float) for d in residuals]
+
+    def branch(self, k: int, delta: np.ndarray) -> Branch:
+        """Choice k (0 = base): delta added to every action of the intervention chunks,
+        then the base continues."""
+        self.sim.restore(self._snap)
+        err = float(np.max(np.abs(self.sim.state().pose_vector() - self._before)))
+        ep_k, base_k = _fork(*self._saved)
+        try:
+            return _run_branch(self.sim, self.task, ep_k, base_k, k, delta, self.spec,
+                               self._budget, self.steps, self.cfg, err,
+                               _touching(self.sim) == self._touch)
+        finally:
+            base_k.close()
+
+    def __enter__(self) -> "DecisionState":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self._saved[1].close()
+        self.sim.release(self._snap)
 
 
 def _fork(ep, base: BasePolicy) -> tuple[Any, BasePolicy]:

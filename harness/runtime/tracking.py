@@ -117,11 +117,13 @@ class Tracker:
 
     @staticmethod
     def report_run(tracking_uri: str | None, output_dir: str | Path, kind: str, run_name: str,
-                   config: dict) -> tuple["Tracker", str]:
+                   config: dict, tags: dict[str, str] | None = None
+                   ) -> tuple["Tracker", str]:
         """A tracker and a fresh run for a report command (experiment and `kind` tag =
-        kind): parity, tactile."""
+        kind; `tags` beside it): parity, tactile, the protocols."""
         tracker = Tracker(resolve_tracking_uri(tracking_uri, Path(output_dir)), Path(output_dir))
-        run_id = tracker.start_parent(tracker.experiment(kind), run_name, config, {"kind": kind})
+        run_id = tracker.start_parent(tracker.experiment(kind), run_name, config,
+                                      {**(tags or {}), "kind": kind})
         return tracker, run_id
 
     def discard_unfinished_children(self, experiment_id: str, parent_id: str, task: str) -> None:

@@ -39,6 +39,7 @@ class Frame:
         default_factory=lambda: {pad: [] for pad in PADS})
     springs: dict[str, dict[str, Spring]] = field(
         default_factory=lambda: {pad: {} for pad in PADS})
+    noise_stream: tuple[int, ...] = ()  # extra key of this frame's image and marker noise
 
 
 @lru_cache(maxsize=8)
@@ -61,7 +62,7 @@ class PadReading:
     def __init__(self, cfg: TactileConfig, surfaces: dict[str, Surface], frame: Frame,
                  pad: str) -> None:
         self.cfg, self.surfaces, self.pad = cfg, surfaces, pad
-        self.step = frame.step
+        self.step, self.noise_stream = frame.step, frame.noise_stream
         self.patches = frame.patches[pad]
         self.springs = frame.springs[pad]
 
@@ -80,7 +81,7 @@ class PadReading:
         motion = marker_motion_mm(depth, per_patch, self.patches, self.springs, coarse,
                                   self.cfg)
         if self.cfg.marker_noise_px > 0:  # seeded by step and pad: reproducible
-            rng = np.random.default_rng([self.step, PADS.index(self.pad), 1])
+            rng = np.random.default_rng([self.step, PADS.index(self.pad), 1, *self.noise_stream])
             motion = motion + rng.normal(0.0, self.cfg.marker_noise_px * self.cfg.mm_per_px,
                                          motion.shape)
         return motion
@@ -110,7 +111,7 @@ class PadReading:
         markers = marker_reference_mm(self.cfg) + self.marker_motion_mm
         noise = None
         if self.cfg.noise_std > 0:  # seeded by step and pad: readings stay reproducible
-            noise = np.random.default_rng([self.step, PADS.index(self.pad)])
+            noise = np.random.default_rng([self.step, PADS.index(self.pad), *self.noise_stream])
         return shade(self.cfg, self.press_depth, markers, noise)
 
     @property
@@ -167,6 +168,7 @@ class TactileSensor:
     def __init__(self, cfg: TactileConfig | None = None) -> None:
         self.cfg = cfg or TactileConfig()
         self.surfaces: dict[str, Surface] = {}
+        self.noise_stream: tuple[int, ...] = ()  # set by the adapter (SimAdapter.noise)
         self._set(Frame(0), Frame(0))
 
     def _set(self, now: Frame, prev: Frame) -> None:
@@ -182,7 +184,7 @@ class TactileSensor:
         friction = {name: s.friction for name, s in self.surfaces.items()}
         springs = {pad: step_springs(self.now.springs[pad], patches[pad], friction, self.cfg)
                    for pad in PADS}
-        self.prev, self.now = self.now, Frame(step, patches, springs)
+        self.prev, self.now = self.now, Frame(step, patches, springs, self.noise_stream)
         self._prev = self._now
         self._now = {pad: PadReading(self.cfg, self.surfaces, self.now, pad) for pad in PADS}
 

@@ -16,6 +16,7 @@ import zlib
 
 import numpy as np
 
+from harness.runtime.branches import Decision
 from harness.tasks import TASKS
 
 INSTRUCTION_DIM = 16
@@ -48,6 +49,13 @@ def state_vector(m: np.ndarray, proprio: np.ndarray, task: str, step: int, horiz
               [step / max(1, horizon)],
               base_action_encoding(chunk, gripper_now, bounds)]
     return np.concatenate(parts).astype(np.float32)
+
+
+def decision_vector(d: Decision, task: str, bounds: np.ndarray, use_m: bool = True
+                    ) -> np.ndarray:
+    """x_i of a recorded decision (a branch group's, or a protocol's decision state)."""
+    return state_vector(np.array(d.m), np.array(d.proprio), task, d.step, d.horizon,
+                        np.array(d.base_chunk), d.gripper_command, bounds, use_m)
 
 
 def candidate_vectors(residuals: np.ndarray, bounds: np.ndarray) -> np.ndarray:

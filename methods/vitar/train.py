@@ -15,7 +15,7 @@ from torch.nn import functional as F
 
 from harness.runtime.branches import BranchGroup
 from methods.vitar.config import ViTaRConfig
-from methods.vitar.features import candidate_vectors, state_vector
+from methods.vitar.features import candidate_vectors, decision_vector
 from methods.vitar.models import EGM, Scale, Selector
 from methods.vitar.targets import BASE, GroupTargets, alpha_target, group_targets, ordinal_ranks
 
@@ -47,10 +47,8 @@ def task_data(groups: list[BranchGroup], residuals: np.ndarray, bounds: np.ndarr
     xs, zs, tg = [], [], []
     restoration = "downweight" if cfg.restoration == "relaxed" else cfg.restoration
     for g in groups:
-        d = g.decision
-        xs.append(state_vector(np.array(d.m), np.array(d.proprio), g.task, d.step, d.horizon,
-                               np.array(d.base_chunk), d.gripper_command, bounds, cfg.use_m))
-        zs.append(np.array(d.z, dtype=np.float32))
+        xs.append(decision_vector(g.decision, g.task, bounds, cfg.use_m))
+        zs.append(np.array(g.decision.z, dtype=np.float32))
         tg.append(group_targets(g, cfg.score, restore_tolerance(cfg), restoration,
                                 gap_weight=cfg.egm_loss in ("gap", "restore"),
                                 restore_weight=cfg.egm_loss == "restore"))

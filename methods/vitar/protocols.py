@@ -1,0 +1,149 @@
+"""The two diagnostic protocols of the paper's Supplementary, on a trained ViTaR run, as
+worker jobs plus the per-group figures they are read by (results/stability.py and
+results/multiscale.py aggregate them).
+
+- Stability (tab:sensitivity b): every branch of an analysed group repeated K times from
+  the same restored state, repeat r under noise stream r and in its own random order.
+- Multiscale (tab:multiscale_scaling): held-out decision states where RAM selects a
+  residual; its direction u* is fixed and executed at each scale of A, each `repeats` times,
+  beside the scale each scale model predicts from decision-time inputs.
+
+Both use the run's collection settings (intervention, continuation, caps), base and
+simulator, so a branch here is the same kind of rollout the groups of training were.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from harness.runtime.branches import (
+    BranchGroup,
+    Decision,
+    DecisionState,
+    GroupSpec,
+    decision_points,
+    repeat_group,
+)
+from harness.runtime.jobs import Job, WorkerContext
+from harness.tasks.base import task_rng
+from methods.vitar.config import ViTaRConfig
+from methods.vitar.features import decision_vector
+from methods.vitar.policy import TaskPolicy
+from methods.vitar.targets import BASE, group_targets, scores
+from methods.vitar.train import restore_tolerance
+
+MULTISCALE_SEED_OFFSET = 30_000  # states' rollouts: apart from every training collection
+SCALES = (0.25, 0.5, 0.75, 1.0)  # the paper's evaluated set A
+
+
+# ---------------------------------------------------------------- stability
+@dataclass(frozen=True)
+class RepeatedGroupJob(Job):
+    """One recorded group's branches, `repeats` times."""
+
+    label: ClassVar[str] = "repeated branch groups"
+
+    spec: GroupSpec
+    decision: Decision
+    index: int
+    repeats: int
+
+    def run(self, ctx: WorkerContext) -> list[BranchGroup]:
+        return repeat_group(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
+                            ctx.rollout, self.decision, self.index, self.repeats)
+
+
+def repeat_figures(repeats: list[BranchGroup], cfg: ViTaRConfig) -> dict[str, Any]:
+    """A group's repeats read as EGM reads a group: scores q, dq = q - q(base) and the
+    labels from the margin delta, per repeat (residuals only: the base's dq is 0)."""
+    targets = [group_targets(g, cfg.score, restore_tolerance(cfg)) for g in repeats]
+    return {"task": repeats[0].task, "index": repeats[0].index, "seed": repeats[0].seed,
+            "q": [t.q[1:].tolist() for t in targets],
+            "dq": [t.dq[1:].tolist() for t in targets],
+            "labels": [t.label[1:].tolist() for t in targets],
+            "identical": all(g.branches == repeats[0].branches for g in repeats[1:])}
+
+
+# ---------------------------------------------------------------- multiscale
+@dataclass
+class ScaleState:
+    """One decision state of the multiscale protocol."""
+
+    task: str
+    seed: int
+    index: int
+    event: str
+    choice: int  # the selector's choice (0: the base, and nothing was run)
+    alphas: dict[str, float]  # each scale model's prediction for u*
+    repeats: list[BranchGroup]  # per repeat: one branch per scale of A, in A's order
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["repeats"] = [g.to_dict() for g in self.repeats]
+        return d
+
+
+@dataclass(frozen=True)
+class ScaleStatesJob(Job):
+    """The decision points of one held-out rollout: RAM's choice at each, and for a
+    residual, its direction at every scale of A (each repeated)."""
+
+    label: ClassVar[str] = "multiscale decision states"
+
+    spec: GroupSpec  # the rollout (its residuals are unused: the policy has its own)
+    models: tuple[tuple[str, str], ...]  # (name, policy file); the first one chooses u*
+    scales: tuple[float, ...] = SCALES
+    repeats: int = 3
+
+    def run(self, ctx: WorkerContext) -> list[ScaleState]:
+        task = ctx.task(self.spec.task)
+        policies = {name: TaskPolicy.load(Path(path)) for name, path in self.models}
+        chooser = policies[self.models[0][0]]
+        out = []
+        for j, (step, event) in enumerate(decision_points(ctx.sim, task, ctx.base, self.spec,
+                                                          ctx.rollout)):
+            index = self.spec.index * self.spec.decisions + j
+            with DecisionState(ctx.sim, task, ctx.base, self.spec, ctx.rollout, step,
+                               event) as state:
+                d = state.decision
+                choice, _ = chooser.choose(decision_vector(d, task.name, chooser.bounds,
+                                                           chooser.cfg.use_m))
+                alphas: dict[str, float] = {}
+                repeats: list[BranchGroup] = []
+                if choice != BASE:
+                    z = np.array(d.z)
+                    for name, p in policies.items():  # the same u*, each model's scale
+                        x = decision_vector(d, task.name, p.bounds, p.cfg.use_m)
+                        alphas[name] = p.gain(x, choice, lambda z=z: z)
+                    u = chooser.residuals[choice - 1]
+                    repeats = self._scales(ctx, state, u, index)
+                out.append(ScaleState(task.name, self.spec.seed, index, event, int(choice),
+                                      alphas, repeats))
+        return out
+
+    def _scales(self, ctx: WorkerContext, state: DecisionState, u: np.ndarray, index: int
+                ) -> list[BranchGroup]:
+        out = []
+        for r in range(self.repeats):
+            order = task_rng(self.spec.task, self.spec.seed, "multiscale", index,
+                             r).permutation(len(self.scales))
+            with ctx.sim.noise(r):
+                ran = {int(k): state.branch(int(k), self.scales[k] * u) for k in order}
+            out.append(BranchGroup(self.spec.task, index, self.spec.seed, state.decision,
+                                   [ran[k] for k in range(len(self.scales))]))
+        return out
+
+
+def scale_figures(state: ScaleState, cfg: ViTaRConfig) -> dict[str, Any]:
+    """Per scale of A: the branch score q (the run's weights), success and unsafe, each
+    (repeats,); plus the state's predictions."""
+    tol = restore_tolerance(cfg)
+    return {"task": state.task, "seed": state.seed, "index": state.index,
+            "event": state.event, "choice": state.choice, "alphas": state.alphas,
+            "q": [scores(g, cfg.score, tol).tolist() for g in state.repeats],
+            "success": [[float(b.success) for b in g.branches] for g in state.repeats],
+            "unsafe": [[float(b.unsafe) for b in g.branches] for g in state.repeats]}
