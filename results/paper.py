@@ -73,12 +73,13 @@ OPTION_TABLE: dict[str, dict[str, float]] = {
     "full": {"positive_coverage": 0.72, "best_gain": 0.34, "rec": 0.79, "pres": 0.92,
              "unsafe": 0.04, "avg": 61.3},
 }
-# Table tab:sensitivity(b): repeated branch outcomes, K = 3 collections of the same groups.
+# Table tab:sensitivity(b): repeated branch outcomes, K = 3 collections of the same groups;
+# P>B / B>N agreement from tab:branch_stability_supp.
 STABILITY_TABLE: dict[str, dict[str, float]] = {
     "UniVTAC": {"groups": 245, "k": 3, "sd_dq": 0.074, "spearman": 0.83, "kendall": 0.72,
-                "labels": 0.89},
+                "labels": 0.89, "p_gt_b": 0.91, "b_gt_n": 0.93},
     "Physical": {"groups": 48, "k": 3, "sd_dq": 0.091, "spearman": 0.75, "kendall": 0.64,
-                 "labels": 0.84},
+                 "labels": 0.84, "p_gt_b": 0.87, "b_gt_n": 0.90},
 }
 # Table tab:multiscale_scaling: held-out decision states x scales {0.25, 0.5, 0.75, 1.0}.
 MULTISCALE_TABLE: dict[str, dict[str, float]] = {

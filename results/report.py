@@ -226,28 +226,69 @@ def ablation_tables(runs: dict[tuple[str, str], Summary]) -> list[Table]:
     ]
 
 
-def paper_only_table(key: str, title: str, paper: dict[str, dict[str, float]],
-                     headers: dict[str, str], note: str) -> Table:
-    """A table whose protocol has produced no runs in the store: the paper's figures, each
-    cell marked as not run here."""
-    shown = {f"{row} (paper, not run here)": {h: f"({v[c]:g})" for c, h in headers.items()}
-             for row, v in paper.items()}
-    numbers = [{"row": row, "column": h, "port": None, "paper": v[c]}
-               for row, v in paper.items() for c, h in headers.items()]
+# column key: (header, how the paper prints it: count, rate or percent)
+STABILITY_COLUMNS = {"groups": ("Groups", "count"), "k": ("K", "count"),
+                     "sd_dq": ("SD(dq)", "rate3"), "spearman": ("Spearman", "rate"),
+                     "kendall": ("Kendall", "rate"), "labels": ("Labels", "rate"),
+                     "p_gt_b": ("P>B agr.", "rate"), "b_gt_n": ("B>N agr.", "rate")}
+MULTISCALE_COLUMNS = {"states": ("States", "count"), "exact": ("Exact", "rate"),
+                      "w1": ("W1", "rate"), "error": ("Error", "rate"),
+                      "regret": ("Regret", "rate"), "success": ("Success (%)", "percent"),
+                      "unsafe": ("Unsafe.", "rate")}
+# the multiscale protocol's rows (results/multiscale.py) as the paper names them
+MULTISCALE_ROWS = {"fixed_1.0": "Fixed-1.0", "no_tactile": "No fine tactile",
+                   "vitar": "ViTaR scaling", "oracle": "Discrete oracle"}
+
+
+def _figure_cell(port: float | None, paper: float | None, kind: str) -> str:
+    if kind == "count":
+        fmt = (lambda v: f"{v:.0f}")
+    elif kind == "rate3":
+        fmt = (lambda v: f"{v:.3f}")
+    else:
+        return cell(port, paper, kind)
+    if port is None and paper is None:
+        return "-"
+    return (f"{'-' if port is None else fmt(port)}" +
+            ("" if paper is None else f" ({fmt(paper)})"))
+
+
+def protocol_table(key: str, title: str, paper: dict[str, dict[str, float]],
+                   measured: dict[str, tuple[dict[str, float], str]],
+                   columns: dict[str, tuple[str, str]], note: str) -> Table:
+    """A diagnostic protocol's table: rows `measured` (row: (figures, source run name)),
+    beside the paper's rows of the same name; a paper row with no measurement is marked
+    as not run here. Percent columns take rates and show percent."""
+    shown, numbers, sources = {}, [], []
+    for row in dict.fromkeys([*paper, *measured]):
+        figures, run = measured.get(row, (None, None))
+        cells = {}
+        for c, (header, kind) in columns.items():
+            port = None if figures is None else figures.get(c)
+            if port is not None and kind == "percent":
+                port = 100 * port
+            ref = paper.get(row, {}).get(c)
+            cells[header] = _figure_cell(port, ref, kind)
+            numbers.append({"row": row, "column": header, "port": port, "paper": ref,
+                            "run": run})
+        shown[row if figures is not None else f"{row} (paper, not run here)"] = cells
+        if run:
+            sources.append(run)
     return Table(key, title, pd.DataFrame.from_dict(shown, orient="index"),
-                 pd.DataFrame(numbers), [], note)
+                 pd.DataFrame(numbers), sorted(set(sources)), note)
 
 
-def stability_table(note: str) -> Table:
-    return paper_only_table("stability", "Repeated branch outcomes (tab:sensitivity b)",
-                            STABILITY_TABLE, {"groups": "Groups", "k": "K",
-                                              "sd_dq": "SD(dq)", "spearman": "Spearman",
-                                              "kendall": "Kendall", "labels": "Labels"}, note)
+def stability_table(measured: dict[str, tuple[dict[str, float], str]], note: str) -> Table:
+    """measured: platform ("UniVTAC", "Physical"): (the overall figures, source run)."""
+    return protocol_table("stability", "Repeated branch outcomes (tab:sensitivity b)",
+                          STABILITY_TABLE, measured, STABILITY_COLUMNS, note)
 
 
-def multiscale_table(note: str) -> Table:
-    return paper_only_table("multiscale", "Held-out multiscale evaluation "
-                            "(tab:multiscale_scaling)", MULTISCALE_TABLE,
-                            {"states": "States", "exact": "Exact", "w1": "W1",
-                             "error": "Error", "regret": "Regret", "success": "Success (%)",
-                             "unsafe": "Unsafe."}, note)
+def multiscale_table(result: tuple[dict[str, dict[str, float]], str] | None, note: str
+                     ) -> Table:
+    """result: (the protocol's rows by key, source run), or None."""
+    measured = {} if result is None else {
+        MULTISCALE_ROWS[k]: (v, result[1]) for k, v in result[0].items()}
+    return protocol_table("multiscale", "Held-out multiscale evaluation "
+                          "(tab:multiscale_scaling)", MULTISCALE_TABLE, measured,
+                          MULTISCALE_COLUMNS, note)

@@ -298,6 +298,38 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert ref_row["port"] == pytest.approx(paired["reference_successes"] / 3)
     assert ref_row["episodes"] == 3 and ref_row["run"] == "plain_reference"
     assert (report / "contact.tex").read_text().startswith("% Contact information")
+    assert "UniVTAC (paper, not run here)" in text  # no stability run yet
+
+    # the two diagnostic protocols on this run, each an MLflow run the report then reads
+    res = harness("stability", "run=v0", "groups=2", "repeats=2", "executor=serial",
+                  f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    res = harness("multiscale", "run=v0", "no_tactile_run=v1", "states=1", "repeats=2",
+                  "executor=serial", f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 2 and "uses z (use_z=true)" in res.stderr  # v1 is not wo_tac
+    res = harness("multiscale", "run=v0", "states=2", "repeats=2", "executor=serial",
+                  f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    stab = client.search_runs([client.get_experiment_by_name("stability").experiment_id])
+    assert [r.data.tags["source_run"] for r in stab] == ["v0"]
+    # lift_can restores exactly in PyBullet: every repeat is the collected group again
+    assert stab[0].data.metrics["identical"] == 1.0 and stab[0].data.metrics["sd_dq"] == 0
+    assert stab[0].data.metrics["reproduced"] == 1.0 and stab[0].data.metrics["groups"] == 2
+    scales = client.search_runs([client.get_experiment_by_name("multiscale").experiment_id])
+    metrics = scales[0].data.metrics
+    assert metrics["oracle/exact"] == 1.0 and metrics["oracle/regret"] == 0.0
+    assert 1 <= metrics["vitar/states"] <= 2
+    assert metrics["oracle/success"] >= metrics["fixed_1.0/success"]
+    res = harness("report", f"stores=[{out}]", f"output={report}", "log=false", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    table = pd.read_csv(report / "stability.csv").set_index(["row", "column"])
+    assert table.loc[("UniVTAC", "SD(dq)"), "port"] == 0.0
+    assert table.loc[("UniVTAC", "SD(dq)"), "paper"] == 0.074
+    assert table.loc[("UniVTAC", "Groups"), "run"] == stab[0].info.run_name
+    table = pd.read_csv(report / "multiscale.csv").set_index(["row", "column"])
+    assert table.loc[("Discrete oracle", "Success (%)"), "port"] == pytest.approx(
+        100 * metrics["oracle/success"])
+    assert "Physical (paper, not run here)" in (report / "report.md").read_text()
     assert (report / "fig_success_per_task.png").stat().st_size > 10_000
     logged = client.search_runs([client.get_experiment_by_name("report").experiment_id])
     assert {a.path for a in client.list_artifacts(logged[0].info.run_id, "report")} >= {
@@ -326,3 +358,24 @@ def test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked(tm
     assert client.get_metric_history(parent.info.run_id, "train/lift_can/l1")
     models = [a.path for a in client.list_artifacts(parent.info.run_id, "models/lift_can/policy")]
     assert "models/lift_can/policy/MLmodel" in models
+
+
+@pytest.mark.parametrize("args,needle,store", [
+    (["stability", "repeats=1"], "repeats must be an integer >= 2, got 1", False),
+    (["stability", "groups=0"], "groups must be a positive integer or null, got 0", False),
+    (["stability", "executor=cloud"], "unknown executor 'cloud'; valid: ", False),
+    (["multiscale", "states=0"], "states must be a positive integer, got 0", False),
+    (["stability", "run=nosuchrun"], "no MLflow store at ", False),
+    (["multiscale", "run=latest:colour=red"], "'colour=red' is not TAG=VALUE with a tag", True),
+    (["multiscale", "run=nosuchrun"], "no run 'nosuchrun': not an MLflow run id or run", True),
+])
+def test_protocol_commands_refuse_bad_values_and_write_nothing(tmp_path, args, needle, store):
+    out = tmp_path / "out"
+    if store:  # an existing, empty store
+        from mlflow.tracking import MlflowClient
+
+        out.mkdir()
+        MlflowClient(f"sqlite:///{out / 'mlflow.db'}").search_experiments()
+    res = harness(*args, f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    assert out.exists() == store and not (out / "mlartifacts").exists()

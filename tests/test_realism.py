@@ -119,3 +119,38 @@ def test_profiles_load_and_bad_values_name_themselves():
         RealismProfile(latency_s=-1)
     with pytest.raises(ValueError, match="unknown keys \\['speed'\\]"):
         RealismProfile.from_dict({"speed": 3})
+
+
+def test_a_noise_stream_draws_fresh_sensor_noise_and_stream_0_is_the_usual_one():
+    sim = make(ee_noise_m=0.001, tactile_image_noise=2.0, marker_noise_px=0.3)
+    try:
+        start(sim)
+        rise(sim, 2)
+
+        def seen():
+            reading = sim.tactile_reading()
+            return (sim.perceived_robot().ee_pose.p.copy(), reading["left"].markers.copy(),
+                    reading["left"].rgb.copy())
+
+        snap = sim.snapshot()
+        usual = seen()
+        after = [rise(sim, 1), seen()]
+        sim.restore(snap)
+        with sim.noise(0):  # stream 0 is the usual streams, bit for bit
+            assert all(np.array_equal(a, b) for a, b in zip(seen(), usual))
+            same = [rise(sim, 1), seen()]
+        assert same[0] == after[0] and all(np.array_equal(a, b)
+                                           for a, b in zip(same[1], after[1]))
+        sim.restore(snap)
+        with sim.noise(2):
+            # the restored frame keeps the noise it was read with; new frames draw fresh
+            assert all(np.array_equal(a, b) for a, b in zip(seen()[1:], usual[1:]))
+            rise(sim, 1)
+            fresh = seen()
+        assert all(not np.array_equal(a, b) for a, b in zip(fresh, after[1]))
+        assert sim.noise_stream == () and sim.sensor.noise_stream == ()  # put back
+        with pytest.raises(ValueError, match="noise stream must be an integer >= 0, got -1"):
+            with sim.noise(-1):
+                pass
+    finally:
+        sim.close()

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
 from harness.commands.config import UsageError
 from harness.commands.publish import command_line, publish
+from harness.commands.runs import download
 from harness.runtime.tracking import Tracker, git_commit, method_runs, resolve_tracking_uri
 from results.figures import ablation_deltas, success_bars
 from results.report import (
@@ -31,9 +33,6 @@ from results.report import (
     rl_table,
     stability_table,
 )
-
-NOT_BUILT = ("No run of this protocol is in the stores: the port has not measured it yet, so "
-             "only the paper's figures are shown.")
 
 
 @dataclass
@@ -93,9 +92,51 @@ def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]
     return found
 
 
-def build_tables(runs: dict[tuple[str, str], dict]) -> list[Table]:
+PLATFORMS = {"univtac": "UniVTAC", "physical": "Physical"}  # suite: the paper's row
+PROTOCOL_NOTE = ("Measured by `harness {kind}` on a finished ViTaR run (its source run is "
+                 "in sources.json); a row marked not run here has no such run in the stores.")
+
+
+def find_protocols(cfg: ReportConfig, kind: str) -> dict[str, tuple[dict, str]]:
+    """suite: (the newest finished `harness <kind>` result on a run of cfg.sim and
+    cfg.protocol, its run name)."""
+    from mlflow.tracking import MlflowClient
+
+    newest: dict[str, tuple[int, object, str]] = {}
+    for store in cfg.stores:
+        uri = _uri(store)
+        client = MlflowClient(uri)
+        exp = client.get_experiment_by_name(kind)
+        if exp is None:
+            continue
+        for r in client.search_runs([exp.experiment_id], filter_string=(
+                f"tags.sim = '{cfg.sim}' and tags.protocol = '{cfg.protocol}' and "
+                "attributes.status = 'FINISHED'")):
+            suite = r.data.tags.get("suite")
+            if suite and (suite not in newest or r.info.start_time > newest[suite][0]):
+                newest[suite] = (r.info.start_time, r, uri)
+    found = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for suite, (_, run, uri) in newest.items():
+            path = download(MlflowClient(uri), run.info.run_id, f"{kind}.json", Path(tmp))
+            found[suite] = (json.loads(path.read_text()), run.info.run_name)
+    return found
+
+
+def build_tables(runs: dict[tuple[str, str], dict],
+                 protocols: dict[str, dict[str, tuple[dict, str]]] | None = None
+                 ) -> list[Table]:
+    """The 9 tables; `protocols` (kind: suite: (result, run name)) fill the last two."""
+    protocols = protocols or {}
+    stability = {PLATFORMS[suite]: (result["overall"], name) for suite, (result, name)
+                 in protocols.get("stability", {}).items() if suite in PLATFORMS}
+    scales = protocols.get("multiscale", {})
+    main_suite = next(iter(scales), None)
     return [main_table(runs), rl_table(runs), *ablation_tables(runs),
-            stability_table(NOT_BUILT), multiscale_table(NOT_BUILT)]
+            stability_table(stability, PROTOCOL_NOTE.format(kind="stability")),
+            multiscale_table((scales[main_suite][0]["overall"], scales[main_suite][1])
+                             if main_suite else None,
+                             PROTOCOL_NOTE.format(kind="multiscale"))]
 
 
 def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict]) -> Path:
@@ -143,7 +184,13 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
     runs = {k: s for k, (s, _, _) in found.items()}
     sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri}
                for (m, v), (s, rid, uri) in found.items()}
-    tables = build_tables(runs)
+    protocols = {kind: find_protocols(cfg, kind) for kind in ("stability", "multiscale")}
+    protocols["multiscale"] = {k: v for k, v in protocols["multiscale"].items()
+                               if k == cfg.suite}
+    for kind, found_kind in protocols.items():
+        sources.update({f"{kind}/{suite}": {"run_name": name}
+                        for suite, (_, name) in found_kind.items()})
+    tables = build_tables(runs, protocols)
     path = write_report(cfg, tables, sources)
     echo(tables[0].shown.to_markdown())
     echo(f"report: {path} ({len(tables)} tables, from {len(found)} runs)")

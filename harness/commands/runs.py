@@ -19,9 +19,15 @@ RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
 
 def client_for(output_dir: str, tracking_uri: str | None = None):
+    """A client of the store; a local SQLite store must exist (looking a run up must not
+    create an empty one)."""
     from mlflow.tracking import MlflowClient
 
-    return MlflowClient(resolve_tracking_uri(tracking_uri, Path(output_dir)))
+    uri = resolve_tracking_uri(tracking_uri, Path(output_dir))
+    if uri.startswith("sqlite:///") and not Path(uri.removeprefix("sqlite:///")).exists():
+        raise UsageError(f"no MLflow store at {uri.removeprefix('sqlite:///')}: give the "
+                         f"output_dir of the runs (or tracking_uri=...)")
+    return MlflowClient(uri)
 
 
 def latest_run(client, spec: str):
