@@ -20,6 +20,10 @@
                                   IMPROVED / HELD / REGRESSED / UNDERPOWERED (exit 1 on
                                   REGRESSED); A, B: run folders, MLflow run ids or names,
                                   latest:method=...,sim=... (alpha=0.05 margin=0.10 output=)
+    harness stability [KEY=VALUE] a finished ViTaR run's branch groups repeated K times
+                                  (run=latest:method=vitar repeats=3 groups=N publish=)
+    harness multiscale [KEY=VALUE] a ViTaR run's scale model on held-out states against
+                                  every scale of A (run= no_tactile_run= states=35 repeats=3)
     harness report [KEY=VALUE]    the paper's tables and figures from the MLflow stores,
                                   port beside paper (stores=[runs] sim=pybullet
                                   output=docs/results/report)
