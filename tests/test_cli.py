@@ -369,13 +369,17 @@ def test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked(tm
     (["multiscale", "run=latest:colour=red"], "'colour=red' is not TAG=VALUE with a tag", True),
     (["multiscale", "run=nosuchrun"], "no run 'nosuchrun': not an MLflow run id or run", True),
 ])
-def test_protocol_commands_refuse_bad_values_and_write_nothing(tmp_path, args, needle, store):
+def test_protocol_commands_refuse_bad_values_and_write_nothing(tmp_path, capsys, args, needle,
+                                                               store):
+    from harness.commands.cli import main
+
     out = tmp_path / "out"
     if store:  # an existing, empty store
         from mlflow.tracking import MlflowClient
 
         out.mkdir()
         MlflowClient(f"sqlite:///{out / 'mlflow.db'}").search_experiments()
-    res = harness(*args, f"output_dir={out}", cwd=tmp_path)
-    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    code = main([*args, f"output_dir={out}"])  # in-process: the same main as the command
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err, err
     assert out.exists() == store and not (out / "mlartifacts").exists()
