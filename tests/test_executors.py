@@ -48,3 +48,75 @@ def test_an_episode_job_needs_a_method():
     spec = WorkerSpec(sim="pybullet", method=None)
     with pytest.raises(RuntimeError, match="needs a worker built with a method"):
         list(executors.run("serial", spec, EPISODES[:1]))
+
+
+@dataclass(frozen=True)
+class Misbehaves(Job):
+    """Returns its index, unless told to die (SIGKILL of its own worker), hang or raise;
+    `once` (a file) makes it misbehave only on its first try."""
+
+    index: int
+    how: str = ""
+    once: str = ""
+
+    def run(self, ctx):
+        import os
+        import signal
+        import time
+        from pathlib import Path
+
+        if self.how and not (self.once and Path(self.once).exists()):
+            if self.once:
+                Path(self.once).touch()
+            if self.how == "die":
+                os.kill(os.getpid(), signal.SIGKILL)
+            if self.how == "hang":
+                time.sleep(600)
+            if self.how == "raise":
+                raise ValueError("the simulator said no")
+        return self.index
+
+    def failed(self, reason):
+        return ("lost", self.index, reason)
+
+
+BARE = WorkerSpec(sim="pybullet", method=None)
+
+
+def test_a_killed_worker_costs_only_its_job_and_the_others_finish():
+    jobs = [Misbehaves(i, "die" if i == 2 else "") for i in range(6)]
+    out = list(executors.run("processes", BARE, jobs, workers=2))
+    assert sorted(r for r in out if isinstance(r, int)) == [0, 1, 3, 4, 5]
+    (lost,) = [r for r in out if isinstance(r, tuple)]
+    assert lost[:2] == ("lost", 2) and "worker died (signal SIGKILL)" in lost[2]
+
+
+def test_a_lost_job_is_retried_on_a_fresh_worker_when_asked(tmp_path):
+    jobs = [Misbehaves(0, "die", str(tmp_path / "died")), Misbehaves(1)]
+    out = list(executors.run("processes", BARE, jobs, workers=1,
+                             faults=executors.Faults(retries=1)))
+    assert sorted(out) == [0, 1] and (tmp_path / "died").exists()
+
+
+def test_a_hung_job_is_stopped_by_its_time_limit():
+    import time
+
+    t0 = time.monotonic()
+    out = list(executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1)],
+                             workers=2, faults=executors.Faults(job_timeout_s=3)))
+    assert 1 in out and ("lost", 0, "timed out after 3 s; tried 1 time(s)") in out
+    assert time.monotonic() - t0 < 60
+
+
+def test_an_exception_in_a_job_propagates_with_the_workers_traceback():
+    with pytest.raises(executors.JobError, match="the simulator said no"):
+        list(executors.run("processes", BARE, [Misbehaves(0, "raise")], workers=1))
+    with pytest.raises(ValueError, match="retries must be an integer >= 0, got -1"):
+        executors.Faults(retries=-1)
+
+
+def test_a_lost_episode_is_an_error_record():
+    rec = EPISODES[0].failed("worker died (signal SIGKILL)")
+    assert (rec.task, rec.index, rec.seed, rec.stop_reason) == ("lift_can", 0, 1_000_000,
+                                                                 "error")
+    assert not rec.success and rec.error == "worker died (signal SIGKILL)"

@@ -62,7 +62,8 @@ REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tac
            "report": "harness.commands.report", "nightly": "harness.commands.nightly",
            "stability": "harness.commands.stability",
            "multiscale": "harness.commands.multiscale"}
-RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "progress_bar",
+RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "executor.retries",
+                     "executor.job_timeout_s", "progress_bar",
                      "tracking.uri", "publish"}
 
 

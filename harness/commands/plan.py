@@ -31,6 +31,7 @@ class Plan:
     worker: WorkerSpec
     executor: str
     workers: int | None
+    faults: executors.Faults = executors.Faults()
 
 
 def settings_of(node: dict[str, Any]) -> dict[str, Any]:
@@ -77,6 +78,8 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")
     try:
+        faults = executors.Faults(retries=cfg["executor"].get("retries", 0),
+                                  job_timeout_s=cfg["executor"].get("job_timeout_s"))
         RolloutConfig(**cfg["rollout"])
         realism = asdict(RealismProfile.from_dict(cfg["realism"]))
     except (TypeError, ValueError) as exc:
@@ -88,7 +91,7 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
                         method=cfg["method"]["name"], method_config=settings_of(cfg["method"]),
                         base=cfg["base"]["name"], base_config=settings_of(cfg["base"]),
                         rollout=dict(cfg["rollout"]), realism=realism)
-    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers)
+    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers, faults)
 
 
 def name_variant(cfg: dict[str, Any]) -> None:

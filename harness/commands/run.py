@@ -152,7 +152,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
                    bar=cfg.get("progress_bar", True), echo=echo, detail=per_task)
     try:
         log_finished_tasks()
-        for rec in executors.run(plan.executor, plan.worker, todo, plan.workers):
+        for rec in executors.run(plan.executor, plan.worker, todo, plan.workers, plan.faults):
             journal.append(rec)
             bar.update(1)
             if rec.error:
@@ -240,7 +240,7 @@ def run_doc(summary: dict) -> str:
 
 def _tracked_jobs(plan: Plan, spec: WorkerSpec, jobs: list, bar: bool, echo):
     """A method's training jobs on the run's executor, with their progress in the log."""
-    return tracked(executors.run(plan.executor, spec, jobs, plan.workers),
+    return tracked(executors.run(plan.executor, spec, jobs, plan.workers, plan.faults),
                    f"training {plan.worker.method}: {job_label(jobs)}", len(jobs), "jobs",
                    bar=bar, echo=echo)
 
@@ -292,7 +292,7 @@ def record_videos(plan: Plan, journal: Journal, per_outcome: int, run_dir: Path,
             for recs in picked.values() for r in recs]
     done: dict[str, list[dict]] = {t: [] for t in plan.tasks}
     evaluated = {(r.task, r.index): r for recs in picked.values() for r in recs}
-    for out in tracked(executors.run(plan.executor, plan.worker, jobs, plan.workers),
+    for out in tracked(executors.run(plan.executor, plan.worker, jobs, plan.workers, plan.faults),
                        "recording episode videos", len(jobs), "ep", bar=bar, echo=echo):
         rec = out["record"]
         original = evaluated[(rec.task, rec.index)]
@@ -329,7 +329,7 @@ def matched_reference(plan: Plan, wanted: list[EpisodeJob], cache_dir: Path, bar
     if path.exists():
         return [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
     echo("running the frozen reference on the same starts (matched-start comparison)")
-    ref = list(tracked(executors.run(plan.executor, spec, wanted, plan.workers),
+    ref = list(tracked(executors.run(plan.executor, spec, wanted, plan.workers, plan.faults),
                        "the reference on the same starts", len(wanted), "ep",
                        bar=bar, echo=echo))
     cache_dir.mkdir(parents=True, exist_ok=True)

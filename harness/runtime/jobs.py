@@ -43,6 +43,16 @@ class Job(ABC):
     @abstractmethod
     def run(self, ctx: WorkerContext) -> Any: ...
 
+    def failed(self, reason: str) -> Any:
+        """The result of this job when its worker died or it ran out of time (`reason`
+        says which). A job whose loss cannot be recorded raises; an episode becomes an
+        `error` record, so a run loses only that episode."""
+        raise JobFailed(f"{type(self).__name__} {self!r}: {reason}")
+
+
+class JobFailed(RuntimeError):
+    """A job was lost (its worker died, or it exceeded its time) and has no record of that."""
+
 
 @dataclass(frozen=True)
 class EpisodeJob(Job):
@@ -56,6 +66,11 @@ class EpisodeJob(Job):
 
     def run(self, ctx: WorkerContext) -> EpisodeRecord:
         return self.episode(ctx)
+
+    def failed(self, reason: str) -> EpisodeRecord:
+        return EpisodeRecord(self.task, self.index, self.seed, False, unsafe=False,
+                             stop_reason="error", steps=0, progress=0.0, seconds=0.0,
+                             error=reason)
 
     def episode(self, ctx: WorkerContext,
                 watch: Callable[[Observation], None] | None = None) -> EpisodeRecord:

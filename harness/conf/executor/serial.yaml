@@ -1,2 +1,4 @@
 name: serial
 workers: 1
+retries: 0          # a lost episode (worker died, timed out) runs again this often
+job_timeout_s: null # wall-clock limit per episode or job, seconds (processes only)
