@@ -11,6 +11,8 @@ the nearest scale of A (the lower one on a tie). Then:
 - Regret: 1 minus the projection's score after the state's scores are rescaled to [0, 1]
   (0 where every scale scored the same);
 - Success / Unsafe: the mean over repeats of the branch at the projected scale.
+- vs_fixed: success minus Fixed-1.0's on the same states, with a normal 95% interval
+  (vs_fixed_low, vs_fixed_high): is a scale model's gain more than noise?
 Rows: Fixed-1.0 (always 1.0), each scale model given, and the discrete oracle (the lowest
 scale of its set), which is an upper reference, not a deployable method.
 """
@@ -59,8 +61,18 @@ def multiscale(states: list[dict[str, Any]], scales: tuple[float, ...], models: 
     methods = [(FIXED, lambda s: project(1.0, a))]
     methods += [(m, lambda s, m=m: project(s["alphas"][m], a)) for m in models]
     methods += [(ORACLE, oracle_pick)]
+    fixed = np.array([_state_figures(s, a, project(1.0, a))["success"] for s in run])
     for name, pick in methods:
         figs = [_state_figures(s, a, pick(s)) for s in run]
         rows[name] = {"states": float(len(run)),
-                      **{k: float(np.mean([f[k] for f in figs])) for k in figs[0]}}
+                      **{k: float(np.mean([f[k] for f in figs])) for k in figs[0]},
+                      **_paired(np.array([f["success"] for f in figs]) - fixed)}
     return rows
+
+
+def _paired(diff: np.ndarray) -> dict[str, float]:
+    """Success minus Fixed-1.0's on the same states: the mean and its normal 95% interval
+    (states are independent; the repeats of one state are averaged first)."""
+    half = 1.96 * float(np.std(diff, ddof=1)) / np.sqrt(len(diff)) if len(diff) > 1 else 0.0
+    mean = float(np.mean(diff))
+    return {"vs_fixed": mean, "vs_fixed_low": mean - half, "vs_fixed_high": mean + half}

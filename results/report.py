@@ -234,7 +234,8 @@ STABILITY_COLUMNS = {"groups": ("Groups", "count"), "k": ("K", "count"),
 MULTISCALE_COLUMNS = {"states": ("States", "count"), "exact": ("Exact", "rate"),
                       "w1": ("W1", "rate"), "error": ("Error", "rate"),
                       "regret": ("Regret", "rate"), "success": ("Success (%)", "percent"),
-                      "unsafe": ("Unsafe.", "rate")}
+                      "unsafe": ("Unsafe.", "rate"),
+                      "vs_fixed": ("Success vs Fixed-1.0 (pp)", "percent")}
 # the multiscale protocol's rows (results/multiscale.py) as the paper names them
 MULTISCALE_ROWS = {"fixed_1.0": "Fixed-1.0", "no_tactile": "No fine tactile",
                    "vitar": "ViTaR scaling", "oracle": "Discrete oracle"}

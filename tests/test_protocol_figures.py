@@ -72,7 +72,20 @@ def test_multiscale_rows_by_hand():
     assert (vitar["exact"], vitar["w1"], vitar["error"]) == (0.0, 1.0, 0.25)
     assert vitar["regret"] == pytest.approx(0.5) and vitar["success"] == 1.0
     assert oracle == {"states": 1.0, "exact": 1.0, "w1": 1.0, "error": 0.0, "regret": 0.0,
-                      "success": 1.0, "unsafe": 0.0}
+                      "success": 1.0, "unsafe": 0.0, "vs_fixed": 1.0, "vs_fixed_low": 1.0,
+                      "vs_fixed_high": 1.0}  # Fixed-1.0 failed at 1.0 in both repeats
+
+
+def test_the_paired_gain_over_fixed_has_a_normal_interval():
+    # three states: the model's scale succeeds where 1.0 fails in one of them
+    states = [state([[0.0, 1.0, 1.0, 0.0]], alphas={"vitar": 0.5}),
+              state([[1.0, 1.0, 1.0, 1.0]], alphas={"vitar": 0.5}),
+              state([[0.0, 0.0, 0.0, 0.0]], alphas={"vitar": 0.5})]
+    row = multiscale(states, SCALES, ["vitar"])["vitar"]
+    half = 1.96 * np.std([1.0, 0.0, 0.0], ddof=1) / np.sqrt(3)
+    assert row["vs_fixed"] == pytest.approx(1 / 3)
+    assert (row["vs_fixed_low"], row["vs_fixed_high"]) == pytest.approx((1 / 3 - half,
+                                                                          1 / 3 + half))
 
 
 def test_tied_scales_all_count_as_the_oracle():

@@ -124,9 +124,13 @@ def collect(cfg: MultiscaleConfig, source: VitarSource, task: str,
 
 def table(result: dict[str, Any]) -> pd.DataFrame:
     rows = {label: result["overall"][k] for k, label in ROWS.items() if k in result["overall"]}
-    frame = pd.DataFrame.from_dict(rows, orient="index")[list(COLUMNS)].rename(columns=COLUMNS)
-    frame["States"] = frame["States"].astype(int)
-    return frame.astype(object).map(lambda v: f"{v:.3f}" if isinstance(v, float) else v)
+    frame = pd.DataFrame.from_dict(rows, orient="index")
+    shown = frame[list(COLUMNS)].rename(columns=COLUMNS)
+    shown["States"] = shown["States"].astype(int)
+    shown = shown.astype(object).map(lambda v: f"{v:.3f}" if isinstance(v, float) else v)
+    shown["Success vs Fixed-1.0"] = [f"{r.vs_fixed:+.3f} [{r.vs_fixed_low:+.3f}, "
+                                     f"{r.vs_fixed_high:+.3f}]" for r in frame.itertuples()]
+    return shown
 
 
 def run_multiscale(cfg: MultiscaleConfig, echo=say) -> Path:
