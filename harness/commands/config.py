@@ -187,8 +187,13 @@ def compose_command(settings: type, overrides: list[str], what: str) -> dict[str
         if not sep:
             raise UsageError(f"override {ov!r} is not KEY=VALUE")
         _check_key(defaults, key, what)  # type: ignore[arg-type]
+    import yaml
+
     try:
         merged = OmegaConf.merge(node, OmegaConf.from_dotlist(overrides))
+    except yaml.YAMLError as exc:  # a value OmegaConf parses as YAML and cannot
+        raise UsageError(f"bad {what} setting: a value is not valid YAML in "
+                         f"{overrides}: {str(exc).splitlines()[0]}") from exc
     except OmegaConfBaseException as exc:
         detail = str(exc).strip().splitlines()[0]
         key = getattr(exc, "full_key", None)

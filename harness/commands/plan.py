@@ -46,6 +46,27 @@ def _build(kind: str, registry, node: dict[str, Any]) -> None:
         raise ConfigError(f"{kind} {node['name']}: {exc}") from exc
 
 
+def _tasks(value: Any, suite: Suite) -> tuple[str, ...]:
+    """null: the suite's tasks; else a non-empty list of distinct task names."""
+    if value is None:
+        return suite.tasks
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ConfigError(f"tasks must be a list of task names, e.g. tasks=[{suite.tasks[0]}], "
+                          f"or null for the whole suite; got {value!r}")
+    tasks = tuple(value)
+    bad = [t for t in tasks if not isinstance(t, str)]
+    if bad:
+        raise ConfigError(f"tasks must be task names, got {bad[0]!r} in {list(tasks)}; "
+                          f"valid: {', '.join(suite.tasks)}")
+    if not tasks:
+        raise ConfigError(f"tasks=[] names no task; give some of {', '.join(suite.tasks)}, "
+                          f"or tasks=null for the whole suite")
+    twice = sorted({t for t in tasks if tasks.count(t) > 1}, key=str)
+    if twice:
+        raise ConfigError(f"tasks names {', '.join(map(str, twice))} more than once: {list(tasks)}")
+    return tasks
+
+
 def plan_run(cfg: dict[str, Any]) -> Plan:
     """Validate everything a run needs; raise ConfigError naming the bad value."""
     try:
@@ -53,7 +74,7 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
         SIMS.check(cfg["sim"]["name"])
         METHODS.check(cfg["method"]["name"])
         BASES.check(cfg["base"]["name"])
-        tasks = tuple(cfg["tasks"]) if cfg.get("tasks") else suite.tasks
+        tasks = _tasks(cfg.get("tasks"), suite)
         for t in tasks:
             TASKS.check(t)
             if t not in suite.tasks:
@@ -70,6 +91,9 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
     seed = cfg.get("seed")
     if not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    hz = cfg["sim"].get("control_hz")
+    if isinstance(hz, bool) or not isinstance(hz, (int, float)) or hz <= 0:
+        raise ConfigError(f"sim.control_hz must be a positive number, got {hz!r}")
     videos = cfg.get("videos", 0)
     if not isinstance(videos, int) or isinstance(videos, bool) or videos < 0:
         raise ConfigError(f"videos must be an integer >= 0 (per task, the first N successes "
