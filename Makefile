@@ -8,7 +8,7 @@ PIP_FLAGS ?= --quiet --disable-pip-version-check
 install:
 	bash scripts/install-vulkan.sh
 	bash scripts/install-browser.sh
-	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test,rl]'
+	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test,rl,ray]'
 
 run: install            ## the main job: ViTaR on the univtac suite, PyBullet
 	harness run suite=univtac method=vitar

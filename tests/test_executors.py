@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from harness.runtime import executors
+from harness.runtime import executors, pool
 from harness.runtime.jobs import EpisodeJob, Job
 from harness.runtime.worker import WorkerSpec
 
@@ -94,7 +94,7 @@ def test_a_killed_worker_costs_only_its_job_and_the_others_finish():
 def test_a_lost_job_is_retried_on_a_fresh_worker_when_asked(tmp_path):
     jobs = [Misbehaves(0, "die", str(tmp_path / "died")), Misbehaves(1)]
     out = list(executors.run("processes", BARE, jobs, workers=1,
-                             faults=executors.Faults(retries=1)))
+                             faults=pool.Faults(retries=1)))
     assert sorted(out) == [0, 1] and (tmp_path / "died").exists()
 
 
@@ -103,16 +103,16 @@ def test_a_hung_job_is_stopped_by_its_time_limit():
 
     t0 = time.monotonic()
     out = list(executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1)],
-                             workers=2, faults=executors.Faults(job_timeout_s=3)))
+                             workers=2, faults=pool.Faults(job_timeout_s=3)))
     assert 1 in out and ("lost", 0, "timed out after 3 s; tried 1 time(s)") in out
     assert time.monotonic() - t0 < 60
 
 
 def test_an_exception_in_a_job_propagates_with_the_workers_traceback():
-    with pytest.raises(executors.JobError, match="the simulator said no"):
+    with pytest.raises(pool.JobError, match="the simulator said no"):
         list(executors.run("processes", BARE, [Misbehaves(0, "raise")], workers=1))
     with pytest.raises(ValueError, match="retries must be an integer >= 0, got -1"):
-        executors.Faults(retries=-1)
+        pool.Faults(retries=-1)
 
 
 def test_a_lost_episode_is_an_error_record():
@@ -120,3 +120,18 @@ def test_a_lost_episode_is_an_error_record():
     assert (rec.task, rec.index, rec.seed, rec.stop_reason) == ("lift_can", 0, 1_000_000,
                                                                  "error")
     assert not rec.success and rec.error == "worker died (signal SIGKILL)"
+
+
+@pytest.mark.slow
+def test_ray_gives_the_episodes_of_processes_and_survives_a_killed_actor():
+    pytest.importorskip("ray")
+    from harness.runtime.ray_pool import stop_ray
+
+    ray_out = list(executors.run("ray", SPEC, EPISODES, workers=2))
+    assert _key(ray_out) == _key(executors.run("processes", SPEC, EPISODES, workers=2))
+    jobs = [Misbehaves(i, "die" if i == 1 else "") for i in range(4)]
+    out = list(executors.run("ray", BARE, jobs, workers=2))
+    assert sorted(r for r in out if isinstance(r, int)) == [0, 2, 3]
+    (lost,) = [r for r in out if isinstance(r, tuple)]
+    assert lost[:2] == ("lost", 1) and "worker died" in lost[2]
+    stop_ray()

@@ -5,6 +5,7 @@ anything is written."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -13,6 +14,7 @@ from harness.kernel.realism import RealismProfile
 from harness.kernel.registry import UnknownName
 from harness.runtime import executors
 from harness.runtime.bases import BASES
+from harness.runtime.pool import Faults
 from harness.runtime.protocol import Suite
 from harness.runtime.rollout import RolloutConfig
 from harness.runtime.worker import WorkerSpec
@@ -31,7 +33,13 @@ class Plan:
     worker: WorkerSpec
     executor: str
     workers: int | None
-    faults: executors.Faults = executors.Faults()
+    faults: Faults = Faults()
+    address: str | None = None  # an existing Ray cluster (executor=ray)
+
+    def execute(self, spec: WorkerSpec, jobs: list) -> Iterator[Any]:
+        """Jobs on workers built from `spec`, on this plan's executor, as they finish."""
+        return executors.run(self.executor, spec, jobs, self.workers, self.faults,
+                             self.address)
 
 
 def settings_of(node: dict[str, Any]) -> dict[str, Any]:
@@ -102,7 +110,7 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")
     try:
-        faults = executors.Faults(retries=cfg["executor"].get("retries", 0),
+        faults = Faults(retries=cfg["executor"].get("retries", 0),
                                   job_timeout_s=cfg["executor"].get("job_timeout_s"))
         RolloutConfig(**cfg["rollout"])
         realism = asdict(RealismProfile.from_dict(cfg["realism"]))
@@ -115,7 +123,12 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
                         method=cfg["method"]["name"], method_config=settings_of(cfg["method"]),
                         base=cfg["base"]["name"], base_config=settings_of(cfg["base"]),
                         rollout=dict(cfg["rollout"]), realism=realism)
-    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers, faults)
+    address = cfg["executor"].get("address")
+    if address is not None and not isinstance(address, str):
+        raise ConfigError(f"executor.address must be a Ray address (ray://host:port, auto) "
+                          f"or null, got {address!r}")
+    return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers, faults,
+                address)
 
 
 def name_variant(cfg: dict[str, Any]) -> None:

@@ -25,7 +25,6 @@ from harness.commands.plan import ConfigError, Plan, name_variant, plan_run
 from harness.commands.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import EpisodeRecord
-from harness.runtime import executors
 from harness.runtime.fingerprint import rollout_code_fingerprint
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.journal import Journal
@@ -152,7 +151,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
                    bar=cfg.get("progress_bar", True), echo=echo, detail=per_task)
     try:
         log_finished_tasks()
-        for rec in executors.run(plan.executor, plan.worker, todo, plan.workers, plan.faults):
+        for rec in plan.execute(plan.worker, todo):
             journal.append(rec)
             bar.update(1)
             if rec.error:
@@ -240,7 +239,7 @@ def run_doc(summary: dict) -> str:
 
 def _tracked_jobs(plan: Plan, spec: WorkerSpec, jobs: list, bar: bool, echo):
     """A method's training jobs on the run's executor, with their progress in the log."""
-    return tracked(executors.run(plan.executor, spec, jobs, plan.workers, plan.faults),
+    return tracked(plan.execute(spec, jobs),
                    f"training {plan.worker.method}: {job_label(jobs)}", len(jobs), "jobs",
                    bar=bar, echo=echo)
 
@@ -292,7 +291,7 @@ def record_videos(plan: Plan, journal: Journal, per_outcome: int, run_dir: Path,
             for recs in picked.values() for r in recs]
     done: dict[str, list[dict]] = {t: [] for t in plan.tasks}
     evaluated = {(r.task, r.index): r for recs in picked.values() for r in recs}
-    for out in tracked(executors.run(plan.executor, plan.worker, jobs, plan.workers, plan.faults),
+    for out in tracked(plan.execute(plan.worker, jobs),
                        "recording episode videos", len(jobs), "ep", bar=bar, echo=echo):
         rec = out["record"]
         original = evaluated[(rec.task, rec.index)]
@@ -329,7 +328,7 @@ def matched_reference(plan: Plan, wanted: list[EpisodeJob], cache_dir: Path, bar
     if path.exists():
         return [EpisodeRecord.from_dict(d) for d in json.loads(path.read_text())]
     echo("running the frozen reference on the same starts (matched-start comparison)")
-    ref = list(tracked(executors.run(plan.executor, spec, wanted, plan.workers, plan.faults),
+    ref = list(tracked(plan.execute(spec, wanted),
                        "the reference on the same starts", len(wanted), "ep",
                        bar=bar, echo=echo))
     cache_dir.mkdir(parents=True, exist_ok=True)

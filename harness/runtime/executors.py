@@ -5,12 +5,8 @@ such as a tracking client or an engine connection leaks into a worker); one simu
 worker, reused across its jobs. Results never depend on which worker ran a job: each
 episode starts from a freshly built engine.
 
-A worker process that dies (a segfault, SIGKILL, the kernel's OOM killer) or a job that
-outlives `Faults.job_timeout_s` costs only that job: the worker is replaced, the job is
-run again `Faults.retries` times on a fresh one, and then it is recorded as lost through
-`Job.failed` (an episode becomes an `error` record; other jobs raise JobFailed). An
-exception raised inside a job is the job's own business (an episode records it) and
-propagates as it always has.
+ray: Ray actors (harness/runtime/ray_pool.py). The multi-worker executors share one
+scheduler with its fault handling (harness/runtime/pool.py).
 """
 
 from __future__ import annotations
@@ -18,41 +14,17 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
-import time
 import traceback
-from collections import deque
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from harness.kernel.registry import UnknownName
 from harness.runtime.jobs import Job
+from harness.runtime.pool import BROKEN, DIED, DONE, RAISED, Faults, Pool, drive
 from harness.runtime.worker import Worker, WorkerSpec
 
-EXECUTORS = ("serial", "processes")
-
-
-@dataclass(frozen=True)
-class Faults:
-    """What a lost job gets: `retries` more tries on a fresh worker, and a wall-clock limit
-    per try (None: none; only the process executor can stop a running job)."""
-
-    retries: int = 0
-    job_timeout_s: float | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.retries, int) or isinstance(self.retries, bool) \
-                or self.retries < 0:
-            raise ValueError(f"executor.retries must be an integer >= 0, got {self.retries!r}")
-        t = self.job_timeout_s
-        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or t <= 0):
-            raise ValueError(f"executor.job_timeout_s must be a positive number of seconds "
-                             f"or null, got {t!r}")
-
-
-class JobError(RuntimeError):
-    """A job raised inside its worker; the message carries the worker's traceback."""
+EXECUTORS = ("serial", "processes", "ray")
 
 
 def default_workers() -> int:
@@ -75,6 +47,7 @@ def _serve(spec: WorkerSpec, conn: Connection) -> None:
     except Exception as exc:  # nothing can run here: the driver stops with this
         conn.send((None, False, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"))
         return
+    conn.send((None, True, None))  # ready: a death from here on is a lost job, not a bug
     try:
         while True:
             msg = conn.recv()
@@ -100,96 +73,93 @@ def _death(process: mp.Process) -> str:
     return f"worker died (exit code {code})"
 
 
-class _Slot:
-    """One worker process and the job it holds (if any)."""
+class ProcessPool(Pool):
+    """Spawned local processes over pipes."""
 
-    def __init__(self, ctx, spec: WorkerSpec) -> None:
-        self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(spec, child), daemon=True)
-        self.process.start()
+    def __init__(self, spec: WorkerSpec, n: int) -> None:
+        self.spec, self.ctx = spec, mp.get_context("spawn")
+        self.conns: list[Connection | None] = [None] * n
+        self.procs: list[Any] = [None] * n
+        self.ready = [False] * n
+
+    def start(self, i: int) -> None:
+        conn, child = self.ctx.Pipe()
+        proc = self.ctx.Process(target=_serve, args=(self.spec, child), daemon=True)
+        proc.start()
         child.close()
-        self.job: tuple[int, Job, int] | None = None  # (id, job, tries so far)
-        self.started = 0.0
+        self.conns[i], self.procs[i], self.ready[i] = conn, proc, False
 
-    def give(self, jid: int, job: Job, tries: int) -> None:
-        self.job, self.started = (jid, job, tries), time.monotonic()
-        self.conn.send((jid, job))
+    def give(self, i: int, job: Job) -> None:
+        self.conns[i].send((i, job))
 
-    def stop(self, kill: bool = False) -> None:
-        if self.process.is_alive() and not kill:
-            try:
-                self.conn.send(None)
-            except OSError:
-                pass
-            self.process.join(10)
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join()
-        self.conn.close()
+    def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
+        ready = set(wait([self.conns[i] for i in busy] + [self.procs[i].sentinel for i in busy],
+                         timeout))
+        out = []
+        for i in busy:
+            if self.conns[i] in ready:
+                try:
+                    got, ok, payload = self.conns[i].recv()
+                    if got is None and ok:  # built and waiting for its job
+                        self.ready[i] = True
+                    else:
+                        out.append((i, BROKEN if got is None else DONE if ok else RAISED,
+                                    payload))
+                    continue
+                except (EOFError, OSError):  # it died, perhaps while answering
+                    self.procs[i].join(5)
+            if self.conns[i] in ready or self.procs[i].sentinel in ready:
+                # one that dies before it is built cannot run anything: stop, do not retry
+                out.append((i, DIED if self.ready[i] else BROKEN,
+                            _death(self.procs[i]) if self.ready[i] else
+                            f"{_death(self.procs[i])} before it was built"))
+        return out
+
+    def kill(self, i: int) -> None:
+        self.procs[i].kill()
+        self.procs[i].join()
+        self.conns[i].close()
+
+    def close(self, i: int) -> None:
+        try:
+            self.conns[i].send(None)
+        except OSError:
+            pass
+        self.procs[i].join(10)
+        if self.procs[i].is_alive():
+            self.procs[i].kill()
+        self.procs[i].join()
+        self.conns[i].close()
 
 
 def run_processes(spec: WorkerSpec, jobs: Iterable[Job], workers: int,
-                  faults: Faults = Faults()) -> Iterator[Any]:
-    ctx = mp.get_context("spawn")
-    todo: deque[tuple[int, Job, int]] = deque((i, j, 0) for i, j in enumerate(jobs))
-    slots = [_Slot(ctx, spec) for _ in range(min(workers, len(todo)))]
+                  faults: Faults | None = None) -> Iterator[Any]:
+    return drive(ProcessPool(spec, workers), jobs, workers, faults or Faults())
+
+
+def run_ray(spec: WorkerSpec, jobs: Iterable[Job], workers: int, faults: Faults | None = None,
+            address: str | None = None) -> Iterator[Any]:
+    from harness.runtime.ray_pool import RayPool, start_ray, stop_ray
+
+    started = start_ray(workers, address)
     try:
-        while todo or any(s.job for s in slots):
-            for s in slots:
-                if s.job is None and todo:
-                    s.give(*todo.popleft())
-            busy = [s for s in slots if s.job is not None]
-            timeout = None
-            if faults.job_timeout_s is not None:
-                timeout = max(0.0, min(s.started for s in busy) + faults.job_timeout_s
-                              - time.monotonic())
-            ready = set(wait([s.conn for s in busy] + [s.process.sentinel for s in busy],
-                             timeout))
-            for i, s in enumerate(slots):
-                if s.job is None:
-                    continue
-                jid, job, tries = s.job
-                if s.conn in ready:
-                    try:
-                        got, ok, result = s.conn.recv()
-                    except (EOFError, OSError):  # it died while answering
-                        got, result = -1, None
-                    if got is None and result is not None:
-                        raise JobError(f"a worker could not start: {result}")
-                    if got == jid:
-                        s.job = None
-                        if not ok:
-                            raise JobError(f"{type(job).__name__} {job!r} raised in its "
-                                           f"worker: {result}")
-                        yield result
-                        continue
-                if s.process.sentinel in ready or s.conn in ready:
-                    reason = _death(s.process)
-                elif (faults.job_timeout_s is not None
-                      and time.monotonic() - s.started >= faults.job_timeout_s):
-                    reason = f"timed out after {faults.job_timeout_s:g} s"
-                else:
-                    continue
-                s.job = None
-                s.stop(kill=True)
-                slots[i] = _Slot(ctx, spec)  # a fresh worker for what is left
-                if tries < faults.retries:
-                    todo.appendleft((jid, job, tries + 1))
-                else:
-                    yield job.failed(f"{reason}; tried {tries + 1} time(s)")
+        yield from drive(RayPool(spec, workers), jobs, workers, faults or Faults())
     finally:
-        for s in slots:
-            s.stop(kill=any(x.job for x in slots))
+        if started:
+            stop_ray()
 
 
-def run(name: str, spec: WorkerSpec, jobs: Iterable[Job],
-        workers: int | None = None, faults: Faults = Faults()) -> Iterator[Any]:
-    """Results of `jobs` on workers built from `spec`, as they finish."""
+def run(name: str, spec: WorkerSpec, jobs: Iterable[Job], workers: int | None = None,
+        faults: Faults | None = None, address: str | None = None) -> Iterator[Any]:
+    """Results of `jobs` on workers built from `spec`, as they finish (`address`: an
+    existing Ray cluster, for executor=ray)."""
     if name == "serial":
         return run_serial(spec, jobs)
-    if name == "processes":
-        n = workers or default_workers()
-        if n < 1:
-            raise ValueError(f"executor.workers must be >= 1, got {n}")
-        return run_processes(spec, jobs, n, faults)
-    raise UnknownName("executor", name, list(EXECUTORS))
+    if name not in EXECUTORS:
+        raise UnknownName("executor", name, list(EXECUTORS))
+    n = workers or default_workers()
+    if n < 1:
+        raise ValueError(f"executor.workers must be >= 1, got {n}")
+    if name == "ray":
+        return run_ray(spec, jobs, n, faults, address)
+    return run_processes(spec, jobs, n, faults)
