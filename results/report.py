@@ -226,7 +226,7 @@ def ablation_tables(runs: dict[tuple[str, str], Summary]) -> list[Table]:
     ]
 
 
-# column key: (header, how the paper prints it: count, rate or percent)
+# column key: (header, how it is printed: count, rate, rate3, percent or pp)
 STABILITY_COLUMNS = {"groups": ("Groups", "count"), "k": ("K", "count"),
                      "sd_dq": ("SD(dq)", "rate3"), "spearman": ("Spearman", "rate"),
                      "kendall": ("Kendall", "rate"), "labels": ("Labels", "rate"),
@@ -235,7 +235,7 @@ MULTISCALE_COLUMNS = {"states": ("States", "count"), "exact": ("Exact", "rate"),
                       "w1": ("W1", "rate"), "error": ("Error", "rate"),
                       "regret": ("Regret", "rate"), "success": ("Success (%)", "percent"),
                       "unsafe": ("Unsafe.", "rate"),
-                      "vs_fixed": ("Success vs Fixed-1.0 (pp)", "percent")}
+                      "vs_fixed": ("Success vs Fixed-1.0 (pp)", "pp")}
 # the multiscale protocol's rows (results/multiscale.py) as the paper names them
 MULTISCALE_ROWS = {"fixed_1.0": "Fixed-1.0", "no_tactile": "No fine tactile",
                    "vitar": "ViTaR scaling", "oracle": "Discrete oracle"}
@@ -246,6 +246,8 @@ def _figure_cell(port: float | None, paper: float | None, kind: str) -> str:
         fmt = (lambda v: f"{v:.0f}")
     elif kind == "rate3":
         fmt = (lambda v: f"{v:.3f}")
+    elif kind == "pp":  # a difference of rates, in percentage points
+        fmt = (lambda v: f"{v:+.1f}")
     else:
         return cell(port, paper, kind)
     if port is None and paper is None:
@@ -266,7 +268,7 @@ def protocol_table(key: str, title: str, paper: dict[str, dict[str, float]],
         cells = {}
         for c, (header, kind) in columns.items():
             port = None if figures is None else figures.get(c)
-            if port is not None and kind == "percent":
+            if port is not None and kind in ("percent", "pp"):
                 port = 100 * port
             ref = paper.get(row, {}).get(c)
             cells[header] = _figure_cell(port, ref, kind)

@@ -159,7 +159,7 @@ def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict
              "paper's). The runs behind each table are in sources.json and in the CSV beside "
              "it."]
     for t in tables:
-        parts += [f"## {t.title}", "", t.shown.to_markdown(), ""]
+        parts += [f"## {t.title}", "", t.shown.to_markdown(disable_numparse=True), ""]
         if t.note:
             parts += [t.note, ""]
         if t.sources:
@@ -192,7 +192,7 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
                         for suite, (_, name) in found_kind.items()})
     tables = build_tables(runs, protocols)
     path = write_report(cfg, tables, sources)
-    echo(tables[0].shown.to_markdown())
+    echo(tables[0].shown.to_markdown(disable_numparse=True))
     echo(f"report: {path} ({len(tables)} tables, from {len(found)} runs)")
     if cfg.log:
         first = cfg.stores[0]
