@@ -23,13 +23,16 @@ def command_line() -> str:
     return f"harness {args}".strip()
 
 
-def publish(path: str | Path, title: str, body: str, notes: str = "") -> Path:
-    """Write `body` (Markdown) under a stamped header to `path`; returns the path."""
+def publish(path: str | Path, title: str, body: str, notes: str = "",
+            commit: str | None = None) -> Path:
+    """Write `body` (Markdown) under a stamped header to `path`; returns the path.
+    `commit`: the commit the figures were made at, when the command has already written
+    other tracked files by now (they would make the tree look dirty)."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     head = (f"# {title}\n\n"
-            f"Written by `{command_line()}` at commit `{git_commit()}` on {stamp}; "
+            f"Written by `{command_line()}` at commit `{commit or git_commit()}` on {stamp}; "
             f"regenerate it with the same command.\n\n")
     out.write_text(head + (notes.strip() + "\n\n" if notes else "") + body.strip() + "\n")
     return out

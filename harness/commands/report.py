@@ -142,7 +142,8 @@ def build_tables(runs: dict[tuple[str, str], dict],
 def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict]) -> Path:
     out = Path(cfg.output)
     out.mkdir(parents=True, exist_ok=True)
-    stamp = (f"Written by `{command_line()}` at commit `{git_commit()}` on "
+    commit = git_commit()  # before this writes over tracked files
+    stamp = (f"Written by `{command_line()}` at commit `{commit}` on "
              f"{datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}")
     figures = []
     main = tables[0]
@@ -169,11 +170,11 @@ def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict
     for title, path in figures:
         parts += [f"## {title}", "", f"![{title}]({path.name})", ""]
     (out / "sources.json").write_text(json.dumps(
-        {"command": command_line(), "commit": git_commit(), "stores": cfg.stores,
+        {"command": command_line(), "commit": commit, "stores": cfg.stores,
          "suite": cfg.suite, "sim": cfg.sim, "protocol": cfg.protocol, "runs": sources},
         indent=2, sort_keys=True))
     return publish(out / "report.md", f"The paper's tables on this port ({cfg.suite}, "
-                   f"{cfg.sim})", "\n".join(parts))
+                   f"{cfg.sim})", "\n".join(parts), commit=commit)
 
 
 def run_report(cfg: ReportConfig, echo=print) -> Path:
