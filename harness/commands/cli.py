@@ -63,6 +63,7 @@ REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tac
            "stability": "harness.commands.stability",
            "multiscale": "harness.commands.multiscale"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "executor.retries",
+                     "executor.address",
                      "executor.job_timeout_s", "progress_bar",
                      "tracking.uri", "publish"}
 

@@ -64,6 +64,7 @@ def _serve(spec: WorkerSpec, conn: Connection) -> None:
 
 
 def _death(process: mp.Process) -> str:
+    process.join(5)  # its sentinel can fire a moment before it can be reaped
     code = process.exitcode
     if code is not None and code < 0:
         try:
@@ -90,7 +91,10 @@ class ProcessPool(Pool):
         self.conns[i], self.procs[i], self.ready[i] = conn, proc, False
 
     def give(self, i: int, job: Job) -> None:
-        self.conns[i].send((i, job))
+        try:
+            self.conns[i].send((i, job))
+        except OSError:  # it died while idle: wait() reports the death, and the job lost
+            pass
 
     def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
         ready = set(wait([self.conns[i] for i in busy] + [self.procs[i].sentinel for i in busy],
@@ -107,7 +111,7 @@ class ProcessPool(Pool):
                                     payload))
                     continue
                 except (EOFError, OSError):  # it died, perhaps while answering
-                    self.procs[i].join(5)
+                    pass
             if self.conns[i] in ready or self.procs[i].sentinel in ready:
                 # one that dies before it is built cannot run anything: stop, do not retry
                 out.append((i, DIED if self.ready[i] else BROKEN,
