@@ -35,6 +35,14 @@ class Plan:
     workers: int | None
     faults: Faults = Faults()
     address: str | None = None  # an existing Ray cluster (executor=ray)
+    shard: tuple[int, int] | None = None  # (i, n): the episodes k with k % n == i
+
+    def episodes_of(self, wanted: list) -> list:
+        """This plan's share of the run's episodes, in order (all of them unsharded)."""
+        if self.shard is None:
+            return list(wanted)
+        i, n = self.shard
+        return [e for k, e in enumerate(wanted) if k % n == i]
 
     def execute(self, spec: WorkerSpec, jobs: list) -> Iterator[Any]:
         """Jobs on workers built from `spec`, on this plan's executor, as they finish."""
@@ -73,6 +81,17 @@ def _tasks(value: Any, suite: Suite) -> tuple[str, ...]:
     if twice:
         raise ConfigError(f"tasks names {', '.join(map(str, twice))} more than once: {list(tasks)}")
     return tasks
+
+
+def parse_shard(value: Any) -> tuple[int, int] | None:
+    """'i/n' -> (i, n) with 0 <= i < n; null -> None."""
+    if value is None:
+        return None
+    i, sep, n = str(value).partition("/")
+    if sep and i.strip().isdigit() and n.strip().isdigit() and 0 <= int(i) < int(n):
+        return int(i), int(n)
+    raise ConfigError(f"shard must be i/n with 0 <= i < n (e.g. shard=0/4), or null; got "
+                      f"{value!r}")
 
 
 def plan_run(cfg: dict[str, Any]) -> Plan:
@@ -123,12 +142,13 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
                         method=cfg["method"]["name"], method_config=settings_of(cfg["method"]),
                         base=cfg["base"]["name"], base_config=settings_of(cfg["base"]),
                         rollout=dict(cfg["rollout"]), realism=realism)
+    shard = parse_shard(cfg.get("shard"))
     address = cfg["executor"].get("address")
     if address is not None and not isinstance(address, str):
         raise ConfigError(f"executor.address must be a Ray address (ray://host:port, auto) "
                           f"or null, got {address!r}")
     return Plan(suite, tasks, episodes, worker, cfg["executor"]["name"], workers, faults,
-                address)
+                address, shard)
 
 
 def name_variant(cfg: dict[str, Any]) -> None:

@@ -16,12 +16,13 @@ import hashlib
 import json
 import os
 import time
+from collections import Counter
 from dataclasses import asdict, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from harness.commands.plan import ConfigError, Plan, name_variant, plan_run
+from harness.commands.plan import ConfigError, Plan, name_variant, parse_shard, plan_run
 from harness.commands.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import EpisodeRecord
@@ -41,8 +42,10 @@ from results.tables import format_matched_table, format_oracle_table, format_run
 
 def default_run_name(cfg: dict[str, Any]) -> str:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    shard = parse_shard(cfg.get("shard"))
     return (f"{cfg['suite']['name']}__{cfg['method']['name']}__{cfg['variant']}__"
-            f"{cfg['sim']['name']}__{cfg['seed']}__{stamp}")
+            f"{cfg['sim']['name']}__{cfg['seed']}__{stamp}"
+            + (f"__shard{shard[0]}of{shard[1]}" if shard else ""))
 
 
 class RunState:
@@ -108,6 +111,8 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
             "base": plan.worker.base, "variant": str(cfg["variant"]), "seed": str(cfg["seed"]),
             "protocol": cfg["protocol"]["name"],
             "realism": plan.worker.realism.get("name", "nominal")}
+    if plan.shard:
+        tags["shard"] = f"{plan.shard[0]}/{plan.shard[1]}"
     if not state.data["parent_run_id"]:
         state.data["parent_run_id"] = tracker.start_parent(exp_id, run_name, cfg, tags)
         state.save()
@@ -120,8 +125,10 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
                                                  parent, echo)
 
     journal = Journal(run_dir / "journal.jsonl")
-    wanted = [EpisodeJob(t, i, eval_seed(cfg["seed"], i))
-              for t in plan.tasks for i in range(plan.episodes)]
+    wanted = plan.episodes_of([EpisodeJob(t, i, eval_seed(cfg["seed"], i))
+                               for t in plan.tasks for i in range(plan.episodes)])
+    expected = Counter(e.task for e in wanted)  # per task (a shard has a share of each)
+    plan = replace(plan, tasks=tuple(t for t in plan.tasks if expected[t]))
     todo = [e for e in wanted if not journal.done((e.task, e.index))]
     if len(todo) < len(wanted):
         echo(f"resuming {run_name}: {len(wanted) - len(todo)} of {len(wanted)} episodes "
@@ -134,7 +141,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
     def log_finished_tasks() -> None:
         for t in plan.tasks:
             recs = journal.for_task(t)
-            if len(recs) == plan.episodes and t not in state.data["children"]:
+            if len(recs) == expected[t] and t not in state.data["children"]:
                 stats = summarise(recs)
                 state.data["children"][t] = tracker.log_task(exp_id, parent, run_name, t,
                                                              stats, recs, tags, cfg)
@@ -144,7 +151,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
                 state.save()
 
     def per_task() -> str:  # each task's count, for the progress line in a log
-        return ", ".join(f"{t} {len(journal.for_task(t))}/{plan.episodes}" for t in plan.tasks)
+        return ", ".join(f"{t} {len(journal.for_task(t))}/{expected[t]}" for t in plan.tasks)
 
     t0 = time.perf_counter()
     bar = Progress(f"evaluating {plan.worker.method}", len(wanted), len(wanted) - len(todo),
@@ -391,4 +398,5 @@ def build_summary(plan: Plan, cfg: dict, state: RunState, journal: Journal, uri:
         tasks[t] = stats
     return {**summary_of(plan, cfg, state.data["run_name"], tasks),
             "mlflow": {"tracking_uri": uri, "parent_run_id": state.data["parent_run_id"]},
-            "wall_seconds_this_session": wall_seconds}
+            "wall_seconds_this_session": wall_seconds,
+            **({"shard": cfg["shard"]} if cfg.get("shard") else {})}

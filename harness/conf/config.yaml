@@ -20,6 +20,7 @@ variant: default    # ablation / configuration label, logged as the `variant` ta
 output_dir: runs    # journals, summaries and (by default) the SQLite MLflow store
 run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
 resume: null        # a run name or folder under output_dir to continue
+shard: null         # i/n: only every n-th episode of the run, from the i-th (harness merge)
 progress_bar: true
 publish: null       # a Markdown file to write the run's tables to, stamped (docs/results/...)
 videos: 2           # per task, MP4s of the first N successes and N failures (0: none)

@@ -1,0 +1,108 @@
+"""`harness merge`: shard folders of one run (`harness run shard=i/n`) joined into one run,
+with its summary and MLflow runs, as if it had run in one piece.
+
+    harness merge shards=[runs/x__shard0of2,runs/x__shard1of2] [run_name=x] [output_dir=runs]
+
+The shards must be the same run (every setting equal but shard and how it was executed).
+An episode in two shards is kept once when both records agree (all fields but wall time)
+and is an error when they do not; an episode no shard has is named, and nothing is
+written. The merged folder then goes through `harness run resume=...`: every episode is
+journaled, so nothing is rerun, and the tasks, the summary (and, for a learned method, its
+matched reference cohort) are logged as for any run.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from harness.commands.config import UsageError
+from harness.commands.plan import plan_run
+from harness.kernel.types import EpisodeRecord
+from harness.runtime.journal import Journal
+from harness.runtime.protocol import eval_seed
+from results.compare import same_episode
+
+HOW_IT_RAN = {"shard", "run_name", "executor", "progress_bar", "publish", "resume",
+              "output_dir", "tracking"}
+
+
+@dataclass
+class MergeConfig:
+    shards: list[str] = field(default_factory=list)  # shard run folders
+    run_name: str | None = None  # null: the shards' name without its __shard suffix
+    output_dir: str | None = None  # null: the first shard's parent folder
+
+    def validate(self) -> None:
+        if len(self.shards) < 1:
+            raise UsageError("merge needs shards=[<folder>,...]: the shard runs to join")
+        missing = [s for s in self.shards if not (Path(s) / "run.json").is_file()]
+        if missing:
+            raise UsageError(f"not run folders (no run.json): {missing}")
+
+
+def _what(cfg: dict) -> dict:
+    return {k: v for k, v in cfg.items() if k not in HOW_IT_RAN}
+
+
+def merged_records(cfg: MergeConfig) -> tuple[dict, dict[tuple[str, int], EpisodeRecord]]:
+    """The shards' common config and their records by (task, index), checked."""
+    configs = [json.loads((Path(s) / "run.json").read_text())["config"] for s in cfg.shards]
+    first = _what(configs[0])
+    for path, c in zip(cfg.shards[1:], configs[1:]):
+        diff = sorted(k for k in set(first) | set(_what(c)) if first.get(k) != c.get(k))
+        if diff:
+            raise UsageError(f"shard {path} is another run than {cfg.shards[0]}: "
+                             f"{', '.join(diff)} differ")
+    records: dict[tuple[str, int], EpisodeRecord] = {}
+    for path in cfg.shards:
+        journal = Journal(Path(path) / "journal.jsonl")
+        try:
+            for r in journal.where(lambda r: True):
+                key = (r.task, r.index)
+                if key in records and not same_episode(records[key], r):
+                    raise UsageError(f"episode {r.task}#{r.index} differs between shards "
+                                     f"(one says {records[key].stop_reason}, {path} says "
+                                     f"{r.stop_reason}): the shards are not one run")
+                records.setdefault(key, r)
+        finally:
+            journal.close()
+    whole = {**configs[0], "shard": None}
+    plan = plan_run(whole)
+    wanted = [(t, i) for t in plan.tasks for i in range(plan.episodes)]
+    missing = [k for k in wanted if k not in records]
+    if missing:
+        shown = ", ".join(f"{t}#{i}" for t, i in missing[:10])
+        raise UsageError(f"{len(missing)} episode(s) are in no shard: {shown}"
+                         f"{' ...' if len(missing) > 10 else ''} (resume the shard that "
+                         f"holds them, or give it)")
+    extra = sorted(set(records) - set(wanted))
+    if extra or any(records[(t, i)].seed != eval_seed(whole["seed"], i) for t, i in wanted):
+        raise UsageError("the shards' episodes are not this run's starts")
+    return whole, records
+
+
+def run_merge(cfg: MergeConfig) -> int:
+    from harness.commands.run import RunState, run
+
+    whole, records = merged_records(cfg)
+    first = Path(cfg.shards[0])
+    name = cfg.run_name or first.name.rsplit("__shard", 1)[0]
+    out = Path(cfg.output_dir) if cfg.output_dir else first.parent
+    whole = {**whole, "output_dir": str(out), "run_name": name, "resume": None}
+    RunState.create(out / name / "run.json", whole, name)
+    journal = Journal(out / name / "journal.jsonl")
+    try:
+        for key in sorted(records):
+            journal.append(records[key])
+    finally:
+        journal.close()
+    if (first / "train" / "report.json").exists():  # a learned method: its trained models
+        shutil.copytree(first / "train", out / name / "train")
+    run({**whole, "resume": name})
+    return 0
+
+
+CONFIG, RUN = MergeConfig, run_merge
