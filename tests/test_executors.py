@@ -125,8 +125,9 @@ def test_a_lost_episode_is_an_error_record():
 @pytest.mark.slow
 def test_ray_gives_the_episodes_of_processes_and_survives_a_killed_actor():
     pytest.importorskip("ray")
-    from harness.runtime.ray_pool import stop_ray
+    from harness.runtime.ray_pool import start_ray, stop_ray
 
+    assert start_ray(2, None)  # one local Ray for both runs: run() leaves a running one up
     ray_out = list(executors.run("ray", SPEC, EPISODES, workers=2))
     assert _key(ray_out) == _key(executors.run("processes", SPEC, EPISODES, workers=2))
     jobs = [Misbehaves(i, "die" if i == 1 else "") for i in range(4)]

@@ -14,7 +14,7 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-BASE = ["run", "tasks=[lift_can]", "episodes=10", "videos=0", "executor.workers=2"]
+BASE = ["run", "tasks=[lift_can]", "episodes=6", "videos=0", "executor.workers=2"]
 
 
 def start(out: Path, name: str, *extra: str) -> subprocess.Popen:

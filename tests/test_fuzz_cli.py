@@ -20,7 +20,8 @@ KEYS = ["tasks", "episodes", "seed", "method", "sim", "suite", "realism", "base"
         "sim.control_hz", "base.perception_noise", "realism.latency_s", "method.use_z",
         "method.ram", "method.branches.groups", "method.branches", "method.train.epochs",
         "method.steps", "method.tactile", "method.budget_steps", "methods", "trials",
-        "sims", "workers", "verdict", "nonsense", "method.colour", "sim.engine.bogus", "+x"]
+        "sims", "workers", "verdict", "nonsense", "method.colour", "sim.engine.bogus", "+x",
+        "shard", "executor.address"]
 NAMES = ["vitar", "reference", "act", "ppo_option", "sac_residual", "tactile_vla", "expert",
          "pybullet", "robosuite", "maniskill", "univtac", "physical", "nightly", "nominal",
          "smoke", "full", "serial", "processes", "remote", "scripted", "lift_can",
@@ -29,7 +30,7 @@ VALUES = st.one_of(
     st.integers(-10, 10).map(str), st.floats(-2, 2, allow_nan=False).map(repr),
     st.sampled_from(["true", "false", "maybe", "null", "[]", "[lift_can]", "[lift_can,lift_can]",
                      "[reference,vitar]", "[pybullet]", "{}", "''", "[[1]]", "1e9", "-0",
-                     "nan", "inf", "[lift_cn]", "x,y"] + NAMES),
+                     "nan", "inf", "[lift_cn]", "x,y", "0/2", "1/1", "2/2", "-1/3", "1/0"] + NAMES),
     st.text(alphabet="abc_=[],.:{}'\" -0123", max_size=8))
 OVERRIDES = st.lists(st.tuples(st.sampled_from(KEYS), VALUES).map("=".join), max_size=5)
 SETTINGS = settings(max_examples=120, deadline=None, derandomize=True,
