@@ -1,6 +1,6 @@
 """A run survives what kills workers: SIGKILL of one worker mid-suite costs only its
-episode (recorded as an error, or run again with executor.retries=1), and a hung episode is
-stopped by executor.job_timeout_s. Each against the same run uninterrupted."""
+episode (recorded as an error, or run again with executor.retries=1), against the same run
+uninterrupted. (A hung job stopped by executor.job_timeout_s: tests/test_executors.py.)"""
 
 import json
 import os
@@ -77,13 +77,3 @@ def test_a_killed_worker_costs_at_most_its_episode(uninterrupted, retries):
             k: r for k, r in whole.items() if k not in errors}
     summary = json.loads((out / name / "summary.json").read_text())
     assert summary["num_errors"] == len(errors)
-
-
-def test_a_hung_episode_is_stopped_by_the_time_limit(uninterrupted):
-    out, _ = uninterrupted
-    # a time limit shorter than any episode: every one is stopped, recorded, and the run ends
-    proc = start(out, "hung", "executor.job_timeout_s=0.01", "episodes=2")
-    assert proc.wait(300) == 0, proc.stderr.read()
-    got = records(out, "hung")
-    assert len(got) == 2 and all(r["stop_reason"] == "error" and "timed out after 0.01 s"
-                                 in r["error"] for r in got.values())

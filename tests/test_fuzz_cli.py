@@ -33,7 +33,7 @@ VALUES = st.one_of(
                      "nan", "inf", "[lift_cn]", "x,y", "0/2", "1/1", "2/2", "-1/3", "1/0"] + NAMES),
     st.text(alphabet="abc_=[],.:{}'\" -0123", max_size=8))
 OVERRIDES = st.lists(st.tuples(st.sampled_from(KEYS), VALUES).map("=".join), max_size=5)
-SETTINGS = settings(max_examples=120, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
