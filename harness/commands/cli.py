@@ -32,6 +32,8 @@
                                   (sims=[...] entries=[...] accept=true overrides=[...])
     harness merge shards=[A,B,...] shard folders of one run (harness run shard=i/n) joined
                                   into one run, its summary and MLflow runs (run_name=)
+    harness sync RUN              send the MLflow writes a run queued while its tracking
+                                  server was down (its mlflow_outbox/), once
     harness serve-base [KEY=VALUE] the scripted base over HTTP, for `run base=remote`
                                   (host=127.0.0.1 port=8777 or 0 for a free one,
                                   sim=pybullet realism=suite|nominal|physical)
@@ -63,7 +65,8 @@ REPORTS = {"parity": "harness.commands.parity", "tactile": "harness.commands.tac
            "serve-base": "harness.commands.serve_base", "compare": "harness.commands.compare",
            "report": "harness.commands.report", "nightly": "harness.commands.nightly",
            "stability": "harness.commands.stability",
-           "multiscale": "harness.commands.multiscale", "merge": "harness.commands.merge"}
+           "multiscale": "harness.commands.multiscale", "merge": "harness.commands.merge",
+           "sync": "harness.commands.sync"}
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "executor.retries",
                      "executor.address",
                      "executor.job_timeout_s", "progress_bar",

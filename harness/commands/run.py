@@ -30,6 +30,7 @@ from harness.runtime.fingerprint import rollout_code_fingerprint
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.journal import Journal
 from harness.runtime.method import TrainContext
+from harness.runtime.outbox import OUTBOX, pending
 from harness.runtime.progress import Progress, job_label, say, tracked
 from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
@@ -105,7 +106,12 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
         state = RunState.create(run_dir / "run.json", cfg, name)
     run_name = state.data["run_name"]
 
-    tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), output_dir), output_dir)
+    if str(state.data.get("parent_run_id") or "").startswith("offline-") and \
+            pending(run_dir / OUTBOX):
+        raise ConfigError(f"run {run_name} has MLflow writes waiting from when its tracking "
+                          f"server was down: send them first with harness sync {run_dir}")
+    tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), output_dir), output_dir,
+                      run_dir / OUTBOX)
     exp_id = tracker.experiment(plan.suite.name)
     tags = {"suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
             "base": plan.worker.base, "variant": str(cfg["variant"]), "seed": str(cfg["seed"]),
@@ -215,6 +221,12 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
     tracker.finish_parent(parent, parent_metrics, summary_path)
     state.data["status"] = "finished"
     state.save()
+    waiting = tracker.unsynced()
+    if waiting:  # the journal has everything; MLflow gets the rest from harness sync
+        summary["mlflow"]["unsynced"] = waiting
+        summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True))
+        echo(f"MLflow at {tracker.uri} stopped answering: {waiting} writes wait in "
+             f"{run_dir / OUTBOX}; send them with\n  harness sync {run_dir}")
     table = format_run_table(summary)
     if "matched" in summary:  # a learned method: against the base alone, on the same starts
         table += "\n\n" + format_matched_table(summary)

@@ -17,6 +17,7 @@ from typing import Any
 
 from harness import __version__
 from harness.kernel.types import EpisodeRecord
+from harness.runtime.outbox import OutboxClient
 
 PARAM_BATCH = 100  # MLflow accepts at most 100 params per log_batch call
 PARAM_VALUE_MAX = 6000
@@ -75,14 +76,26 @@ def write_episode_table(records: Iterable[EpisodeRecord], path: Path) -> None:
 
 
 class Tracker:
-    def __init__(self, uri: str, output_dir: Path) -> None:
+    def __init__(self, uri: str, output_dir: Path, outbox: Path | None = None) -> None:
+        """`outbox`: where writes wait when the server is down (harness.runtime.outbox);
+        None: a write to a dead server fails."""
         from mlflow.tracking import MlflowClient  # imported here: workers never need it
 
         self.uri = uri
         self.output_dir = Path(output_dir)
         if uri.startswith("sqlite:///"):
             self._init_sqlite(uri)
-        self.client = MlflowClient(tracking_uri=uri)
+        if uri.startswith(("http://", "https://")):
+            # MLflow's default retries a dead server for about 4 minutes per call; a run
+            # with an outbox gives up after a few seconds and writes there instead
+            os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "2")
+            os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "20")
+        client = MlflowClient(tracking_uri=uri)
+        self.client = OutboxClient(client, outbox) if outbox is not None else client
+
+    def unsynced(self) -> int:
+        """Writes waiting in the outbox for `harness sync`."""
+        return self.client.pending() if isinstance(self.client, OutboxClient) else 0
 
     def _init_sqlite(self, uri: str) -> None:
         """Create a new store with its default artifact root beside it (MLflow would
