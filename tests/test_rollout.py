@@ -66,6 +66,25 @@ def test_an_exception_is_a_counted_failure_not_a_crash(sim):
     assert "policy server went away" in rec.error
 
 
+def test_an_exception_in_a_simulator_step_costs_only_that_episode(sim, monkeypatch):
+    before = episode(sim, FrozenReference(), 1_000_001)
+    real_step, calls = sim.step, []
+
+    def breaks_on_the_fifth(action):
+        calls.append(1)
+        if len(calls) == 5:
+            raise RuntimeError("the engine lost its contact solver")
+        return real_step(action)
+
+    monkeypatch.setattr(sim, "step", breaks_on_the_fifth)
+    rec = episode(sim, FrozenReference(), 1_000_000)
+    assert rec.stop_reason == "error" and "lost its contact solver" in rec.error
+    monkeypatch.undo()  # the same simulator, next episode: as if nothing had happened
+    after = episode(sim, FrozenReference(), 1_000_001)
+    assert (after.success, after.steps, after.progress) == (before.success, before.steps,
+                                                            before.progress)
+
+
 def test_oversized_actions_are_clipped_and_counted(sim):
     rec = episode(sim, Constant([0, 0, 0.5, 0, 0, 0, 0.0]))
     assert rec.clipped_actions > 0
