@@ -18,7 +18,6 @@ One MLflow run (experiment `multiscale`) holds them, per task and overall, and e
 
 from __future__ import annotations
 
-import json
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,12 +27,10 @@ import numpy as np
 import pandas as pd
 
 from harness.commands.config import UsageError
-from harness.commands.publish import publish
 from harness.commands.vitar_source import VitarSource
 from harness.runtime import executors
 from harness.runtime.progress import say, tracked
 from harness.runtime.protocol import train_seed
-from harness.runtime.tracking import Tracker
 from methods.vitar.policy import TaskPolicy
 from methods.vitar.protocols import (
     MULTISCALE_SEED_OFFSET,
@@ -167,27 +164,13 @@ def run_multiscale(cfg: MultiscaleConfig, echo=say) -> Path:
                 f"a residual at {result['residual_share']:.0%}; at each of those, the "
                 f"direction at every scale of {list(SCALES)}, {cfg.repeats} repeats.\n\n"
                 + shown.to_markdown(disable_numparse=True))
-        echo(text)
-        out = work / "multiscale"
-        out.mkdir()
-        (out / "multiscale.json").write_text(json.dumps(result, indent=1, sort_keys=True))
-        md = publish(out / "multiscale.md", "Multiscale", text)
-        if cfg.publish:
-            publish(cfg.publish, "Held-out multiscale evaluation (tab:multiscale_scaling)",
-                    text)
-        if cfg.log:
-            tracker, rid = Tracker.report_run(*source.store(), "multiscale",
-                                              f"multiscale__{source.run_name}",
-                                              {"run": cfg.run, "states": cfg.states,
-                                               "repeats": cfg.repeats, "tasks": cfg.tasks,
-                                               "no_tactile_run": cfg.no_tactile_run},
-                                              source.describe())
-            tracker.log_metrics(rid, {f"{row}/{k}": v for row, figs in
-                                      result["overall"].items() for k, v in figs.items()})
-            tracker.log_path(rid, out)
-            tracker.client.set_terminated(rid, "FINISHED")
-            echo(f"multiscale: logged to MLflow run {rid} (experiment multiscale)")
-        return Path(cfg.publish) if cfg.publish else md
+        return source.record(
+            "multiscale", result, text,
+            "Held-out multiscale evaluation (tab:multiscale_scaling)",
+            {"run": cfg.run, "states": cfg.states, "repeats": cfg.repeats, "tasks": cfg.tasks,
+             "no_tactile_run": cfg.no_tactile_run},
+            {f"{row}/{k}": v for row, figs in result["overall"].items() for k, v in figs.items()},
+            cfg.publish, cfg.log, work, echo)
 
 
 CONFIG, RUN = MultiscaleConfig, run_multiscale

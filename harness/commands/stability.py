@@ -15,7 +15,6 @@ repeat 0 equals the recorded group, branch for branch. One MLflow run (experimen
 
 from __future__ import annotations
 
-import json
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,11 +23,9 @@ from typing import Any
 import pandas as pd
 
 from harness.commands.config import UsageError
-from harness.commands.publish import publish
 from harness.commands.vitar_source import VitarSource
 from harness.runtime import executors
 from harness.runtime.progress import say, tracked
-from harness.runtime.tracking import Tracker
 from methods.vitar.protocols import RepeatedGroupJob, repeat_figures
 from results.stability import stability
 
@@ -117,25 +114,11 @@ def run_stability(cfg: StabilityConfig, echo=say) -> Path:
                 f"realism {source.tags.get('realism')}): {cfg.repeats} repeats of each "
                 f"group, repeat r under noise stream r, in a random order.\n\n"
                 + shown.to_markdown(disable_numparse=True))
-        echo(text)
-        out = work / "stability"
-        out.mkdir()
-        (out / "stability.json").write_text(json.dumps(result, indent=1, sort_keys=True))
-        md = publish(out / "stability.md", "Branch stability", text)
-        if cfg.publish:
-            publish(cfg.publish, "Branch stability (tab:sensitivity b)", text)
-        if cfg.log:
-            tracker, rid = Tracker.report_run(*source.store(), "stability",
-                                              f"stability__{source.run_name}",
-                                              {"run": cfg.run, "repeats": cfg.repeats,
-                                               "groups": cfg.groups, "tasks": cfg.tasks},
-                                              source.describe())
-            tracker.log_metrics(rid, {k: float(v) for k, v in result["overall"].items()
-                                      if isinstance(v, (int, float))})
-            tracker.log_path(rid, out)
-            tracker.client.set_terminated(rid, "FINISHED")
-            echo(f"stability: logged to MLflow run {rid} (experiment stability)")
-        return Path(cfg.publish) if cfg.publish else md
+        return source.record(
+            "stability", result, text, "Branch stability (tab:sensitivity b)",
+            {"run": cfg.run, "repeats": cfg.repeats, "groups": cfg.groups, "tasks": cfg.tasks},
+            {k: float(v) for k, v in result["overall"].items() if isinstance(v, (int, float))},
+            cfg.publish, cfg.log, work, echo)
 
 
 CONFIG, RUN = StabilityConfig, run_stability

@@ -70,6 +70,30 @@ class VitarSource:
             else Path(".")
         return uri, folder
 
+    def record(self, kind: str, result: dict, text: str, title: str, config: dict,
+               metrics: dict[str, float], publish_to: str | None, log: bool, work: Path,
+               echo) -> Path:
+        """A protocol's outcome: `<kind>.json` and `<kind>.md`, the published table, and an
+        MLflow run in experiment `kind` (tagged with this source run) holding them."""
+        from harness.commands.publish import publish
+        from harness.runtime.tracking import Tracker
+
+        echo(text)
+        out = work / kind
+        out.mkdir()
+        (out / f"{kind}.json").write_text(json.dumps(result, indent=1, sort_keys=True))
+        md = publish(out / f"{kind}.md", title, text)
+        if publish_to:
+            publish(publish_to, title, text)
+        if log:
+            tracker, rid = Tracker.report_run(*self.store(), kind, f"{kind}__{self.run_name}",
+                                              config, self.describe())
+            tracker.log_metrics(rid, metrics)
+            tracker.log_path(rid, out)
+            tracker.client.set_terminated(rid, "FINISHED")
+            echo(f"{kind}: logged to MLflow run {rid} (experiment {kind})")
+        return Path(publish_to) if publish_to else md
+
     def describe(self) -> dict[str, str]:
         """Tags for a protocol's MLflow run: what it was measured on."""
         keys = ("suite", "sim", "base", "realism", "seed", "variant", "protocol")
