@@ -24,7 +24,8 @@ from harness.runtime.jobs import Job
 @dataclass(frozen=True)
 class Faults:
     """What a lost job gets: `retries` more tries on a fresh worker, and a wall-clock limit
-    per try (None: none; only the process executor can stop a running job)."""
+    per try, counted from when the job is handed over (None: none; the serial executor
+    cannot stop a running job, processes and Ray can)."""
 
     retries: int = 0
     job_timeout_s: float | None = None
