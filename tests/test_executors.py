@@ -123,16 +123,31 @@ def test_a_lost_episode_is_an_error_record():
 
 
 @pytest.mark.slow
-def test_ray_gives_the_episodes_of_processes_and_survives_a_killed_actor():
+def test_a_smoke_suite_on_ray_equals_processes_episode_by_episode(tmp_path):
     pytest.importorskip("ray")
-    from harness.runtime.ray_pool import start_ray, stop_ray
+    import json
 
-    assert start_ray(2, None)  # one local Ray for both runs: run() leaves a running one up
-    ray_out = list(executors.run("ray", SPEC, EPISODES, workers=2))
-    assert _key(ray_out) == _key(executors.run("processes", SPEC, EPISODES, workers=2))
+    from tests.test_cli import harness
+
+    journals = {}
+    for ex in ("processes", "ray"):
+        res = harness("run", "protocol=smoke", "videos=0", f"executor={ex}", "progress_bar=false",
+                      f"output_dir={tmp_path}", f"run_name={ex}", cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        lines = (tmp_path / ex / "journal.jsonl").read_text().splitlines()
+        rows = [json.loads(x) for x in lines]
+        journals[ex] = sorted(({k: v for k, v in r.items() if k != "seconds"} for r in rows),
+                              key=lambda r: (r["task"], r["index"]))
+    assert len(journals["ray"]) == 21 and journals["ray"] == journals["processes"]
+
+
+@pytest.mark.slow
+def test_a_killed_ray_actor_costs_only_its_job():
+    pytest.importorskip("ray")
     jobs = [Misbehaves(i, "die" if i == 1 else "") for i in range(4)]
     out = list(executors.run("ray", BARE, jobs, workers=2))
     assert sorted(r for r in out if isinstance(r, int)) == [0, 2, 3]
     (lost,) = [r for r in out if isinstance(r, tuple)]
     assert lost[:2] == ("lost", 1) and "worker died" in lost[2]
-    stop_ray()
+
+
