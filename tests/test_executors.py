@@ -103,9 +103,42 @@ def test_a_hung_job_is_stopped_by_its_time_limit():
 
     t0 = time.monotonic()
     out = list(executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1)],
-                             workers=2, faults=pool.Faults(job_timeout_s=3)))
+                             workers=2, faults=pool.Faults(job_timeout_s=0.35)))
     assert 1 in out and ("lost", 0, "timed out after 3 s; tried 1 time(s)") in out
     assert time.monotonic() - t0 < 60
+
+
+class SlowToBuild(pool.Pool):
+    """A pool whose one worker takes 0.3 s to be built, then answers at once."""
+
+    def __init__(self):
+        self.news = []
+
+    def start(self, i):
+        self.news = [(0, pool.READY, None)]
+
+    def give(self, i, job):
+        self.job = job
+
+    def wait(self, busy, timeout):
+        import time
+
+        if self.news:  # the build: longer than the job's limit
+            time.sleep(0.3)
+            return [self.news.pop()]
+        return [(0, pool.DONE, self.job.index)]
+
+    def kill(self, i):
+        pass
+
+    def close(self, i):
+        pass
+
+
+def test_a_time_limit_counts_from_when_the_worker_is_built():
+    out = list(pool.drive(SlowToBuild(), [Misbehaves(0), Misbehaves(1)], 1,
+                          pool.Faults(job_timeout_s=0.2)))
+    assert out == [0, 1]
 
 
 def test_an_exception_in_a_job_propagates_with_the_workers_traceback():

@@ -21,7 +21,7 @@ from typing import Any
 
 from harness.kernel.registry import UnknownName
 from harness.runtime.jobs import Job
-from harness.runtime.pool import BROKEN, DIED, DONE, RAISED, Faults, Pool, drive
+from harness.runtime.pool import BROKEN, DIED, DONE, RAISED, READY, Faults, Pool, drive
 from harness.runtime.worker import Worker, WorkerSpec
 
 EXECUTORS = ("serial", "processes", "ray")
@@ -104,8 +104,9 @@ class ProcessPool(Pool):
             if self.conns[i] in ready:
                 try:
                     got, ok, payload = self.conns[i].recv()
-                    if got is None and ok:  # built and waiting for its job
+                    if got is None and ok:  # built: it begins the job it was given
                         self.ready[i] = True
+                        out.append((i, READY, None))
                     else:
                         out.append((i, BROKEN if got is None else DONE if ok else RAISED,
                                     payload))

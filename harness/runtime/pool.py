@@ -24,7 +24,7 @@ from harness.runtime.jobs import Job
 @dataclass(frozen=True)
 class Faults:
     """What a lost job gets: `retries` more tries on a fresh worker, and a wall-clock limit
-    per try, counted from when the job is handed over (None: none; the serial executor
+    per try, counted from when a built worker begins it (None: none; the serial executor
     cannot stop a running job, processes and Ray can)."""
 
     retries: int = 0
@@ -45,8 +45,9 @@ class JobError(RuntimeError):
 
 
 # What a pool reports of a busy worker: the job's result, the job's own exception (text),
-# the worker's death (reason) or that the worker could not be built (text).
-DONE, RAISED, DIED, BROKEN = "done", "raised", "died", "broken"
+# the worker's death (reason), that the worker could not be built (text), or that it is
+# built and has begun its job (the job's time limit counts from then).
+DONE, RAISED, DIED, BROKEN, READY = "done", "raised", "died", "broken", "ready"
 
 
 class Pool(ABC):
@@ -61,8 +62,8 @@ class Pool(ABC):
 
     @abstractmethod
     def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
-        """(worker, DONE | RAISED | DIED | BROKEN, payload) for the busy workers that have
-        news, after at most `timeout` seconds ([] when none has)."""
+        """(worker, DONE | RAISED | DIED | BROKEN | READY, payload) for the busy workers
+        that have news, after at most `timeout` seconds ([] when none has)."""
 
     @abstractmethod
     def kill(self, i: int) -> None: ...
@@ -100,6 +101,9 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
                         if time.monotonic() - held[i][2] >= faults.job_timeout_s]
             for i, kind, payload in news:
                 job, tries, _ = held[i]
+                if kind == READY:  # its build does not count against the job's time
+                    held[i] = (job, tries, time.monotonic())
+                    continue
                 held[i] = None
                 if kind == BROKEN:
                     raise JobError(f"a worker could not start: {payload}")
