@@ -103,7 +103,7 @@ def test_a_hung_job_is_stopped_by_its_time_limit():
 
     t0 = time.monotonic()
     out = list(executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1)],
-                             workers=2, faults=pool.Faults(job_timeout_s=0.35)))
+                             workers=2, faults=pool.Faults(job_timeout_s=3)))
     assert 1 in out and ("lost", 0, "timed out after 3 s; tried 1 time(s)") in out
     assert time.monotonic() - t0 < 60
 
