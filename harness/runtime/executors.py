@@ -40,25 +40,25 @@ def run_serial(spec: WorkerSpec, jobs: Iterable[Job]) -> Iterator[Any]:
         worker.close()
 
 
+def _failure(exc: Exception) -> str:
+    return f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"
+
+
 def _serve(spec: WorkerSpec, conn: Connection) -> None:
-    """A worker process: build the worker once, then run what the driver sends."""
+    """A worker process: build the worker once, then run each job the driver sends, each
+    answer a pool report (kind, payload)."""
     try:
         worker = Worker(spec)
     except Exception as exc:  # nothing can run here: the driver stops with this
-        conn.send((None, False, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"))
+        conn.send((BROKEN, _failure(exc)))
         return
-    conn.send((None, True, None))  # ready: a death from here on is a lost job, not a bug
+    conn.send((READY, None))  # built: a death from here on is a lost job, not a bug
     try:
-        while True:
-            msg = conn.recv()
-            if msg is None:
-                return
-            jid, job = msg
+        while (job := conn.recv()) is not None:
             try:
-                conn.send((jid, True, worker(job)))
+                conn.send((DONE, worker(job)))
             except Exception as exc:  # the job's own failure: the driver re-raises it
-                conn.send((jid, False, f"{type(exc).__name__}: {exc}\n"
-                                       f"{traceback.format_exc(limit=8)}"))
+                conn.send((RAISED, _failure(exc)))
     finally:
         worker.close()
 
@@ -92,7 +92,7 @@ class ProcessPool(Pool):
 
     def give(self, i: int, job: Job) -> None:
         try:
-            self.conns[i].send((i, job))
+            self.conns[i].send(job)
         except OSError:  # it died while idle: wait() reports the death, and the job lost
             pass
 
@@ -103,13 +103,9 @@ class ProcessPool(Pool):
         for i in busy:
             if self.conns[i] in ready:
                 try:
-                    got, ok, payload = self.conns[i].recv()
-                    if got is None and ok:  # built: it begins the job it was given
-                        self.ready[i] = True
-                        out.append((i, READY, None))
-                    else:
-                        out.append((i, BROKEN if got is None else DONE if ok else RAISED,
-                                    payload))
+                    kind, payload = self.conns[i].recv()
+                    self.ready[i] = self.ready[i] or kind == READY
+                    out.append((i, kind, payload))
                     continue
                 except (EOFError, OSError):  # it died, perhaps while answering
                     pass
@@ -131,10 +127,7 @@ class ProcessPool(Pool):
         except OSError:
             pass
         self.procs[i].join(10)
-        if self.procs[i].is_alive():
-            self.procs[i].kill()
-        self.procs[i].join()
-        self.conns[i].close()
+        self.kill(i)  # only if it did not stop by itself
 
 
 def run_processes(spec: WorkerSpec, jobs: Iterable[Job], workers: int,
