@@ -17,6 +17,7 @@ placeholder, so a run created by an interrupted sync is found again, not made tw
 
 from __future__ import annotations
 
+import copy
 import os
 import pickle
 import shutil
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+OUTBOX = "mlflow_outbox"  # a run folder's outbox
 OFFLINE_TAG = "harness.offline_id"
 WRITES = {"create_run", "create_experiment", "log_batch", "log_artifact", "log_artifacts",
           "set_terminated", "set_tag", "log_inputs", "delete_run"}
@@ -47,16 +49,12 @@ class _Run:
     info: _RunInfo
 
 
-@dataclass
-class _Experiment:
-    experiment_id: str
-
-
 class OutboxClient:
     def __init__(self, client, outbox: Path) -> None:
         self._client, self.outbox = client, Path(outbox)
         self.offline = False
         self.tracking_uri = client.tracking_uri
+        self._count: int | None = None  # operations in the outbox, counted once
 
     # ------------------------------------------------------------------ offline state
     def pending(self) -> int:
@@ -64,8 +62,12 @@ class OutboxClient:
         return pending(self.outbox)
 
     def _next(self) -> int:
-        self.outbox.mkdir(parents=True, exist_ok=True)
-        return len(list(self.outbox.glob("*.op")))
+        """The next operation's number (a resumed run's outbox already holds some)."""
+        if self._count is None:
+            self.outbox.mkdir(parents=True, exist_ok=True)
+            self._count = len(list(self.outbox.glob("*.op")))
+        self._count += 1
+        return self._count - 1
 
     def _queue(self, op: str, args: tuple, kwargs: dict) -> Any:
         n = self._next()
@@ -106,10 +108,8 @@ class OutboxClient:
         return call
 
     def _offline(self, name: str, args: tuple, kwargs: dict) -> Any:
-        if name in READS:
-            if name == "get_experiment_by_name":  # an experiment to create, later
-                return None
-            return READS[name]
+        if name in READS:  # nothing to find: an experiment is created later, say
+            return copy.copy(READS[name])
         return self._queue(name, args, kwargs)
 
 
@@ -163,9 +163,6 @@ def sync_outbox(client, outbox: Path) -> dict[str, str]:
         with open(outbox / "sent.txt", "a") as fh:
             fh.write(path.stem + "\n")
     return ids
-
-
-OUTBOX = "mlflow_outbox"  # a run folder's outbox
 
 
 def pending(outbox: Path) -> int:
