@@ -14,7 +14,6 @@ commit, the command). The whole folder is logged to MLflow (experiment `report`)
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -62,34 +61,49 @@ def _uri(store: str) -> str:
     return resolve_tracking_uri(None, Path(store))
 
 
-def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]:
-    """(method, variant): (summary, run id, store URI) of the newest finished run."""
-    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
-    from mlflow.artifacts import download_artifacts
+RUN_FILTER = ("tags.sim = '{sim}' and tags.protocol = '{protocol}' and "
+              "attributes.status = 'FINISHED'")
+
+
+def _newest(cfg: ReportConfig, experiment: str, key, rank, runs_of) -> dict:
+    """key(run): the newest-ranked (rank(run)) finished run of cfg.sim and cfg.protocol in
+    `experiment` of every store, with its store URI: {key: (run, uri)}. `runs_of(client,
+    experiment ids, filter)` lists a store's candidates."""
     from mlflow.tracking import MlflowClient
 
-    newest: dict[tuple[str, str], tuple[tuple[bool, int], object, str]] = {}
+    newest: dict = {}
+    filt = RUN_FILTER.format(sim=cfg.sim, protocol=cfg.protocol)
     for store in cfg.stores:
         uri = _uri(store)
         client = MlflowClient(uri)
-        exp = client.get_experiment_by_name(cfg.suite)
+        exp = client.get_experiment_by_name(experiment)
         if exp is None:
             continue
-        filt = (f"tags.sim = '{cfg.sim}' and tags.protocol = '{cfg.protocol}' and "
-                "attributes.status = 'FINISHED'")
-        for r in method_runs(client, [exp.experiment_id], filt):
-            tags = r.data.tags
-            key = (tags["method"], tags.get("variant", "default"))
-            # a plain run beats a matched cohort; then the newest
-            rank = (tags.get("role") != "matched_reference", r.info.start_time)
-            if key not in newest or rank > newest[key][0]:
-                newest[key] = (rank, r, uri)
-    found = {}
-    for key, (_, run, uri) in newest.items():
-        path = download_artifacts(run_id=run.info.run_id, artifact_path="summary.json",
-                                  tracking_uri=uri)
-        found[key] = (json.loads(Path(path).read_text()), run.info.run_id, uri)
-    return found
+        for r in runs_of(client, [exp.experiment_id], filt):
+            k = key(r)
+            if k is not None and (k not in newest or rank(r) > newest[k][0]):
+                newest[k] = (rank(r), r, uri)
+    return {k: (r, uri) for k, (_, r, uri) in newest.items()}
+
+
+def _json(run, uri: str, name: str, where: Path) -> dict:
+    from mlflow.tracking import MlflowClient
+
+    return json.loads(download(MlflowClient(uri), run.info.run_id, name,
+                               where / run.info.run_id).read_text())
+
+
+def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]:
+    """(method, variant): (summary, run id, store URI) of the newest finished run; a plain
+    run beats a matched cohort, then the newest."""
+    newest = _newest(cfg, cfg.suite,
+                     lambda r: (r.data.tags["method"], r.data.tags.get("variant", "default")),
+                     lambda r: (r.data.tags.get("role") != "matched_reference",
+                                r.info.start_time),
+                     method_runs)
+    with tempfile.TemporaryDirectory() as tmp:
+        return {k: (_json(run, uri, "summary.json", Path(tmp)), run.info.run_id, uri)
+                for k, (run, uri) in newest.items()}
 
 
 PLATFORMS = {"univtac": "UniVTAC", "physical": "Physical"}  # suite: the paper's row
@@ -100,42 +114,24 @@ PROTOCOL_NOTE = ("Measured by `harness {kind}` on a finished ViTaR run (its sour
 def find_protocols(cfg: ReportConfig, kind: str) -> dict[str, tuple[dict, str]]:
     """suite: (the newest finished `harness <kind>` result on a run of cfg.sim and
     cfg.protocol, its run name)."""
-    from mlflow.tracking import MlflowClient
-
-    newest: dict[str, tuple[int, object, str]] = {}
-    for store in cfg.stores:
-        uri = _uri(store)
-        client = MlflowClient(uri)
-        exp = client.get_experiment_by_name(kind)
-        if exp is None:
-            continue
-        for r in client.search_runs([exp.experiment_id], filter_string=(
-                f"tags.sim = '{cfg.sim}' and tags.protocol = '{cfg.protocol}' and "
-                "attributes.status = 'FINISHED'")):
-            suite = r.data.tags.get("suite")
-            if suite and (suite not in newest or r.info.start_time > newest[suite][0]):
-                newest[suite] = (r.info.start_time, r, uri)
-    found = {}
+    newest = _newest(cfg, kind, lambda r: r.data.tags.get("suite"),
+                     lambda r: r.info.start_time,
+                     lambda client, ids, filt: client.search_runs(ids, filter_string=filt))
     with tempfile.TemporaryDirectory() as tmp:
-        for suite, (_, run, uri) in newest.items():
-            path = download(MlflowClient(uri), run.info.run_id, f"{kind}.json", Path(tmp))
-            found[suite] = (json.loads(path.read_text()), run.info.run_name)
-    return found
+        return {suite: (_json(run, uri, f"{kind}.json", Path(tmp)), run.info.run_name)
+                for suite, (run, uri) in newest.items()}
 
 
 def build_tables(runs: dict[tuple[str, str], dict],
-                 protocols: dict[str, dict[str, tuple[dict, str]]] | None = None
-                 ) -> list[Table]:
-    """The 9 tables; `protocols` (kind: suite: (result, run name)) fill the last two."""
-    protocols = protocols or {}
-    stability = {PLATFORMS[suite]: (result["overall"], name) for suite, (result, name)
-                 in protocols.get("stability", {}).items() if suite in PLATFORMS}
-    scales = protocols.get("multiscale", {})
-    main_suite = next(iter(scales), None)
+                 stability: dict[str, tuple[dict, str]] | None = None,
+                 multiscale: tuple[dict, str] | None = None) -> list[Table]:
+    """The 9 tables; the protocols' results (stability: suite: (result, run name);
+    multiscale: the suite's (result, run name)) fill the last two."""
+    platforms = {PLATFORMS[suite]: (result["overall"], name) for suite, (result, name)
+                 in (stability or {}).items() if suite in PLATFORMS}
     return [main_table(runs), rl_table(runs), *ablation_tables(runs),
-            stability_table(stability, PROTOCOL_NOTE.format(kind="stability")),
-            multiscale_table((scales[main_suite][0]["overall"], scales[main_suite][1])
-                             if main_suite else None,
+            stability_table(platforms, PROTOCOL_NOTE.format(kind="stability")),
+            multiscale_table((multiscale[0]["overall"], multiscale[1]) if multiscale else None,
                              PROTOCOL_NOTE.format(kind="multiscale"))]
 
 
@@ -185,13 +181,13 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
     runs = {k: s for k, (s, _, _) in found.items()}
     sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri}
                for (m, v), (s, rid, uri) in found.items()}
-    protocols = {kind: find_protocols(cfg, kind) for kind in ("stability", "multiscale")}
-    protocols["multiscale"] = {k: v for k, v in protocols["multiscale"].items()
-                               if k == cfg.suite}
-    for kind, found_kind in protocols.items():
-        sources.update({f"{kind}/{suite}": {"run_name": name}
-                        for suite, (_, name) in found_kind.items()})
-    tables = build_tables(runs, protocols)
+    stability = find_protocols(cfg, "stability")
+    multiscale = find_protocols(cfg, "multiscale").get(cfg.suite)
+    sources.update({f"stability/{suite}": {"run_name": name}
+                    for suite, (_, name) in stability.items()})
+    if multiscale:
+        sources[f"multiscale/{cfg.suite}"] = {"run_name": multiscale[1]}
+    tables = build_tables(runs, stability, multiscale)
     path = write_report(cfg, tables, sources)
     echo(tables[0].shown.to_markdown(disable_numparse=True))
     echo(f"report: {path} ({len(tables)} tables, from {len(found)} runs)")
