@@ -136,14 +136,9 @@ def run_multiscale(cfg: MultiscaleConfig, echo=say) -> Path:
         source = VitarSource.find(cfg.run, cfg.output_dir, cfg.tracking_uri, work / "a")
         other = (VitarSource.find(cfg.no_tactile_run, cfg.output_dir, cfg.tracking_uri,
                                   work / "b") if cfg.no_tactile_run else None)
-        tasks = list(source.plan.tasks)
-        bad = [t for t in cfg.tasks if t not in tasks]
-        if bad:
-            raise UsageError(f"task(s) {bad} are not in run {source.run_name}; valid: "
-                             f"{', '.join(tasks)}")
         names = [VITAR] + ([NO_TACTILE] if other else [])
         per_task, every, rollouts = {}, [], {}
-        for task in cfg.tasks or tasks:
+        for task in source.tasks(cfg.tasks):
             states, rollouts[task] = collect(cfg, source, task,
                                              _models(source, other, task, work))
             every += states

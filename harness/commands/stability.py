@@ -57,19 +57,10 @@ class StabilityConfig:
                              f"{', '.join(executors.EXECUTORS)}")
 
 
-def _tasks(cfg_tasks: list[str], source: VitarSource) -> list[str]:
-    tasks = list(source.plan.tasks)
-    bad = [t for t in cfg_tasks if t not in tasks]
-    if bad:
-        raise UsageError(f"task(s) {bad} are not in run {source.run_name}; valid: "
-                         f"{', '.join(tasks)}")
-    return list(cfg_tasks) or tasks
-
-
 def measure(cfg: StabilityConfig, source: VitarSource, work: Path) -> dict[str, Any]:
     """Every analysed group repeated; the figures per task and over all tasks."""
     jobs, recorded = [], {}
-    for task in _tasks(cfg.tasks, source):
+    for task in source.tasks(cfg.tasks):
         groups, meta = source.groups(task, work)
         residuals = meta["key"]["residuals"]
         for g in groups[:cfg.groups]:

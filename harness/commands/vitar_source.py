@@ -44,8 +44,19 @@ class VitarSource:
         """The run's simulator, base, rollout and realism; no method (jobs bring theirs)."""
         return replace(self.plan.worker, method=None, method_config={})
 
+    def tasks(self, wanted: list[str]) -> list[str]:
+        """`wanted` ([] : all) among the run's tasks; a task the run has not is refused."""
+        tasks = list(self.plan.tasks)
+        bad = [t for t in wanted if t not in tasks]
+        if bad:
+            raise UsageError(f"task(s) {bad} are not in run {self.run_name}; valid: "
+                             f"{', '.join(tasks)}")
+        return list(wanted) or tasks
+
     def groups(self, task: str, work: Path) -> tuple[list[BranchGroup], dict]:
-        folder = download(self.client, self.run_id, "branch_groups", work / "groups")
+        folder = work / "groups" / "branch_groups"
+        if not folder.is_dir():  # every task's file comes in one download
+            folder = download(self.client, self.run_id, "branch_groups", work / "groups")
         files = sorted(folder.glob(f"branches_{task}_*.json"))
         if len(files) != 1:
             raise UsageError(f"run {self.run_name} has {len(files)} branch-group files for "

@@ -182,16 +182,8 @@ def repeat_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
     """The group at a recorded decision, collected `repeats` times from the same restored
     state: repeat r under noise stream r (0: the streams it was collected with), its
     branches in an order drawn for (group, r) - the stability protocol's repetitions."""
-    out = []
     with DecisionState(sim, task, base, spec, cfg, decision.step, decision.event) as state:
-        choices = state.choices(spec.residuals)
-        for r in range(repeats):
-            order = task_rng(task.name, spec.seed, "repeat", index, r).permutation(len(choices))
-            with sim.noise(r):
-                ran = {int(k): state.branch(int(k), choices[k]) for k in order}
-            out.append(BranchGroup(task.name, index, spec.seed, state.decision,
-                                   [ran[k] for k in range(len(choices))]))
-    return out
+        return state.repeated(state.choices(spec.residuals), repeats, "repeat", index)
 
 
 class DecisionState:
@@ -233,6 +225,21 @@ class DecisionState:
                                _touching(self.sim) == self._touch)
         finally:
             base_k.close()
+
+    def repeated(self, deltas: list[np.ndarray], repeats: int, stream: str, index: int
+                 ) -> list[BranchGroup]:
+        """Every delta's branch, `repeats` times: repeat r under noise stream r (0: the
+        usual streams), its branches in an order drawn from `stream` for (index, r); a
+        group per repeat, branches in the deltas' order (choice k = delta k)."""
+        out = []
+        for r in range(repeats):
+            order = task_rng(self.task.name, self.spec.seed, stream, index,
+                             r).permutation(len(deltas))
+            with self.sim.noise(r):
+                ran = {int(k): self.branch(int(k), deltas[k]) for k in order}
+            out.append(BranchGroup(self.task.name, index, self.spec.seed, self.decision,
+                                   [ran[k] for k in range(len(deltas))]))
+        return out
 
     def __enter__(self) -> "DecisionState":
         return self

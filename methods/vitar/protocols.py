@@ -29,7 +29,6 @@ from harness.runtime.branches import (
     repeat_group,
 )
 from harness.runtime.jobs import Job, WorkerContext
-from harness.tasks.base import task_rng
 from methods.vitar.config import ViTaRConfig
 from methods.vitar.features import decision_vector
 from methods.vitar.policy import TaskPolicy
@@ -120,21 +119,10 @@ class ScaleStatesJob(Job):
                         x = decision_vector(d, task.name, p.bounds, p.cfg.use_m)
                         alphas[name] = p.gain(x, choice, lambda z=z: z)
                     u = chooser.residuals[choice - 1]
-                    repeats = self._scales(ctx, state, u, index)
+                    repeats = state.repeated([a * u for a in self.scales], self.repeats,
+                                             "multiscale", index)
                 out.append(ScaleState(task.name, self.spec.seed, index, event, int(choice),
                                       alphas, repeats))
-        return out
-
-    def _scales(self, ctx: WorkerContext, state: DecisionState, u: np.ndarray, index: int
-                ) -> list[BranchGroup]:
-        out = []
-        for r in range(self.repeats):
-            order = task_rng(self.spec.task, self.spec.seed, "multiscale", index,
-                             r).permutation(len(self.scales))
-            with ctx.sim.noise(r):
-                ran = {int(k): state.branch(int(k), self.scales[k] * u) for k in order}
-            out.append(BranchGroup(self.spec.task, index, self.spec.seed, state.decision,
-                                   [ran[k] for k in range(len(self.scales))]))
         return out
 
 
