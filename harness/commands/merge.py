@@ -22,7 +22,6 @@ from harness.commands.config import UsageError
 from harness.commands.plan import plan_run
 from harness.kernel.types import EpisodeRecord
 from harness.runtime.journal import Journal
-from harness.runtime.protocol import eval_seed
 from results.compare import same_episode
 
 HOW_IT_RAN = {"shard", "run_name", "executor", "progress_bar", "publish", "resume",
@@ -70,16 +69,14 @@ def merged_records(cfg: MergeConfig) -> tuple[dict, dict[tuple[str, int], Episod
         finally:
             journal.close()
     whole = {**configs[0], "shard": None}
-    plan = plan_run(whole)
-    wanted = [(t, i) for t in plan.tasks for i in range(plan.episodes)]
-    missing = [k for k in wanted if k not in records]
+    starts = {(e.task, e.index): e.seed for e in plan_run(whole).episode_jobs(whole["seed"])}
+    missing = [k for k in starts if k not in records]
     if missing:
         shown = ", ".join(f"{t}#{i}" for t, i in missing[:10])
         raise UsageError(f"{len(missing)} episode(s) are in no shard: {shown}"
                          f"{' ...' if len(missing) > 10 else ''} (resume the shard that "
                          f"holds them, or give it)")
-    extra = sorted(set(records) - set(wanted))
-    if extra or any(records[(t, i)].seed != eval_seed(whole["seed"], i) for t, i in wanted):
+    if set(records) - set(starts) or any(records[k].seed != seed for k, seed in starts.items()):
         raise UsageError("the shards' episodes are not this run's starts")
     return whole, records
 

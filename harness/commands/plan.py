@@ -14,8 +14,9 @@ from harness.kernel.realism import RealismProfile
 from harness.kernel.registry import UnknownName
 from harness.runtime import executors
 from harness.runtime.bases import BASES
+from harness.runtime.jobs import EpisodeJob
 from harness.runtime.pool import Faults
-from harness.runtime.protocol import Suite
+from harness.runtime.protocol import Suite, eval_seed
 from harness.runtime.rollout import RolloutConfig
 from harness.runtime.worker import WorkerSpec
 from harness.tasks import TASKS
@@ -37,12 +38,15 @@ class Plan:
     address: str | None = None  # an existing Ray cluster (executor=ray)
     shard: tuple[int, int] | None = None  # (i, n): the episodes k with k % n == i
 
-    def episodes_of(self, wanted: list) -> list:
-        """This plan's share of the run's episodes, in order (all of them unsharded)."""
+    def episode_jobs(self, seed: int) -> list[EpisodeJob]:
+        """The run's episodes, task by task, index by index, on run seed `seed`'s starts;
+        a shard's share of them (every n-th, from the i-th), or all of them unsharded."""
+        every = [EpisodeJob(t, i, eval_seed(seed, i)) for t in self.tasks
+                 for i in range(self.episodes)]
         if self.shard is None:
-            return list(wanted)
+            return every
         i, n = self.shard
-        return [e for k, e in enumerate(wanted) if k % n == i]
+        return [e for k, e in enumerate(every) if k % n == i]
 
     def execute(self, spec: WorkerSpec, jobs: list) -> Iterator[Any]:
         """Jobs on workers built from `spec`, on this plan's executor, as they finish."""
@@ -130,7 +134,7 @@ def plan_run(cfg: dict[str, Any]) -> Plan:
         raise ConfigError(f"executor.workers must be a positive integer or null, got {workers!r}")
     try:
         faults = Faults(retries=cfg["executor"].get("retries", 0),
-                                  job_timeout_s=cfg["executor"].get("job_timeout_s"))
+                        job_timeout_s=cfg["executor"].get("job_timeout_s"))
         RolloutConfig(**cfg["rollout"])
         realism = asdict(RealismProfile.from_dict(cfg["realism"]))
     except (TypeError, ValueError) as exc:

@@ -22,7 +22,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from harness.commands.plan import ConfigError, Plan, name_variant, parse_shard, plan_run
+from harness.commands.plan import ConfigError, Plan, name_variant, plan_run
 from harness.commands.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import EpisodeRecord
@@ -32,7 +32,6 @@ from harness.runtime.journal import Journal
 from harness.runtime.method import TrainContext
 from harness.runtime.outbox import OUTBOX, pending
 from harness.runtime.progress import Progress, job_label, say, tracked
-from harness.runtime.protocol import eval_seed
 from harness.runtime.tracking import Tracker, resolve_tracking_uri
 from harness.runtime.video import VideoJob, choose
 from harness.runtime.worker import WorkerSpec
@@ -41,9 +40,8 @@ from results.stats import matched_start, summarise
 from results.tables import format_matched_table, format_oracle_table, format_run_table
 
 
-def default_run_name(cfg: dict[str, Any]) -> str:
+def default_run_name(cfg: dict[str, Any], shard: tuple[int, int] | None = None) -> str:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
-    shard = parse_shard(cfg.get("shard"))
     return (f"{cfg['suite']['name']}__{cfg['method']['name']}__{cfg['variant']}__"
             f"{cfg['sim']['name']}__{cfg['seed']}__{stamp}"
             + (f"__shard{shard[0]}of{shard[1]}" if shard else ""))
@@ -101,7 +99,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
     else:
         plan = plan_run(cfg)
         name_variant(cfg)
-        name = cfg.get("run_name") or default_run_name(cfg)
+        name = cfg.get("run_name") or default_run_name(cfg, plan.shard)
         run_dir = output_dir / name
         state = RunState.create(run_dir / "run.json", cfg, name)
     run_name = state.data["run_name"]
@@ -131,8 +129,7 @@ def run(cfg: dict[str, Any], echo=say) -> Path:
                                                  parent, echo)
 
     journal = Journal(run_dir / "journal.jsonl")
-    wanted = plan.episodes_of([EpisodeJob(t, i, eval_seed(cfg["seed"], i))
-                               for t in plan.tasks for i in range(plan.episodes)])
+    wanted = plan.episode_jobs(cfg["seed"])
     expected = Counter(e.task for e in wanted)  # per task (a shard has a share of each)
     plan = replace(plan, tasks=tuple(t for t in plan.tasks if expected[t]))
     todo = [e for e in wanted if not journal.done((e.task, e.index))]
