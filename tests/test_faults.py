@@ -14,7 +14,8 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-BASE = ["run", "tasks=[lift_can]", "episodes=6", "videos=0", "executor.workers=2"]
+BASE = ["run", "tasks=[lift_can]", "episodes=10",  # enough left to kill a worker mid-run
+        "videos=0", "executor.workers=2"]
 
 
 def start(out: Path, name: str, *extra: str) -> subprocess.Popen:
@@ -71,7 +72,7 @@ def test_a_killed_worker_costs_at_most_its_episode(uninterrupted, retries):
     if retries:  # run again on a fresh worker: the very run
         assert got == whole
     else:
-        assert len(errors) == 1  # the killed worker's episode, and no other
+        assert len(errors) == 1, got  # the killed worker's episode, and no other
         assert all("worker died (signal SIGKILL)" in got[k]["error"] for k in errors)
         assert {k: r for k, r in got.items() if k not in errors} == {
             k: r for k, r in whole.items() if k not in errors}
