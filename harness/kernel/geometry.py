@@ -6,6 +6,7 @@ with (w, x, y, z) quaternions convert at their boundary, never inside the harnes
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -13,16 +14,23 @@ from scipy.spatial.transform import Rotation
 
 
 def _vec(x, n: int) -> np.ndarray:
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
+        return x  # the common case, and what asarray + reshape would give back anyway
     a = np.asarray(x, dtype=float).reshape(-1)
     if a.shape != (n,):
         raise ValueError(f"expected {n} numbers, got shape {np.shape(x)}: {x!r}")
     return a
 
 
+def _floats(a) -> list[float]:
+    return a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
+
+
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (x, y, z, w) quaternions: the rotation b, then a."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
+    """Hamilton product of (x, y, z, w) quaternions: the rotation b, then a. On Python
+    floats (the same IEEE arithmetic as numpy scalars, at a fraction of the cost)."""
+    ax, ay, az, aw = _floats(a)
+    bx, by, bz, bw = _floats(b)
     return np.array([aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw,
@@ -39,8 +47,8 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     if v.ndim != 1:
         return v @ quat_to_matrix(q).T
-    x, y, z, w = q
-    vx, vy, vz = v
+    x, y, z, w = _floats(q)
+    vx, vy, vz = v.tolist()
     tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
     return np.array([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
                      vz + w * tz + (x * ty - y * tx)])
@@ -80,7 +88,9 @@ class Pose:
     def __post_init__(self) -> None:
         object.__setattr__(self, "p", _vec(self.p, 3))
         q = _vec(self.q, 4)
-        norm = np.linalg.norm(q)
+        # sqrt(q . q) is exactly what np.linalg.norm computes for a vector, minus its checks
+        # (this runs for every pose an engine reports, several hundred per control step).
+        norm = math.sqrt(q.dot(q))
         if not np.isfinite(norm) or norm < 1e-9:
             raise ValueError(f"quaternion must be finite and non-zero, got {q!r}")
         object.__setattr__(self, "q", q / norm)

@@ -51,8 +51,9 @@ class GripperModel:
     max_force: float = 70.0  # N
 
     def force(self, q_cmd: float, q: float, qdot: float) -> float:
-        f = self.stiffness * (q_cmd - q) - self.damping * qdot
-        return float(np.clip(f, -self.max_force, self.max_force))
+        f = float(self.stiffness * (q_cmd - q) - self.damping * qdot)
+        # min/max rather than np.clip: the same value, and this runs on every substep
+        return float(min(max(f, -self.max_force), self.max_force))
 
 
 # The Panda's joint limits, the rest posture every adapter's IK pulls towards, and the
