@@ -16,11 +16,11 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
-import json
 import pstats
 import time
 from pathlib import Path
 
+from benchmarks.vitar_model import vitar_spec
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.protocol import eval_seed
 from harness.runtime.worker import Worker, WorkerSpec
@@ -63,11 +63,7 @@ def main() -> None:
     jobs = [EpisodeJob(args.task, i, eval_seed(0, i)) for i in range(args.episodes + 1)]
     specs = {"reference": WorkerSpec(sim=args.sim, method="reference")}
     if args.vitar_run:
-        run = Path(args.vitar_run)
-        method = json.loads((run / "run.json").read_text())["config"]["method"]
-        settings = {k: v for k, v in method.items() if k != "name"}
-        specs["vitar"] = WorkerSpec(sim=args.sim, method="vitar",
-                                    method_config={**settings, "model_dir": str(run / "train")})
+        specs["vitar"] = vitar_spec(Path(args.vitar_run), args.sim)
     for name, spec in specs.items():
         text, figures = profile(spec, jobs, args.top)
         print(f"=== {name} on {args.task} ({args.sim}): {figures['episodes']} episodes, "

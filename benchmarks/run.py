@@ -1,67 +1,105 @@
-"""Speed benchmarks. One command, prints the figures:
+"""Speed benchmarks. One command, prints the figures and the targets they are held to:
 
     python -m benchmarks.run            # or: make bench
     python -m benchmarks.run --episodes 40 --json bench.json --sims pybullet maniskill
+    python -m benchmarks.run --vitar-run runs/<a vitar run>   # instead of a smoke-trained one
     python -m benchmarks.run --publish docs/results/speed.md   # ... and the stamped table
 
-Per adapter, on the same held-block scene and at 20 Hz control:
-  engine   bare physics substeps for one control period (the engine's own speed);
-  adapter  the adapter's delta_ee step (IK, joint targets, gripper servo every substep)
-           plus both pads' contacts read every step;
-  harness  full episodes through the run path (reset and pre-phase, reference chunks,
-           observation, clipping, safety, judging), per task, with and without resets;
+Per adapter, at 20 Hz control, every rate counted on the same steps it is compared with:
+  adapter  the adapter's delta_ee step holding a block (IK, joint targets, the gripper
+           servo every substep, the pads' stick-slip update) plus both pads' contacts read
+           every step; `engine` is those same steps over the time inside the engine's
+           physics substeps alone (SimAdapter.timed);
+  harness  whole episodes of the frozen reference through the run path, resets included
+           (scene load, IK, scripted pre-phase, base chunks, observation, clipping, safety,
+           judging), per task: every control step the adapter ran over the episodes' wall
+           time; `adapter` is those same steps over the time inside the adapter's step;
   tactile  the tactile model's cost per control step, both pads, default resolution: the
            stick-slip update alone, markers + m, markers + images + m + z;
-then episodes/s through the process executor with 1 and 2 workers (PyBullet), and
-robosuite's own OSC_POSE controller against bare MuJoCo, for the robosuite decision.
+then episodes/s through the process executor with 1 and 2 workers (PyBullet, once every
+worker has finished its first episode: the start-up is paid once per run, not per
+episode), a ViTaR evaluation episode against the reference's on the same starts (one
+worker, PyBullet), and robosuite's own OSC_POSE controller against bare MuJoCo.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from harness.checks.adapter import engine_steps_per_second, raw_steps_per_second
+from benchmarks.vitar_model import train_smoke_vitar, trained_tasks, vitar_spec
+from harness.checks.adapter import held_block_rates
 from harness.checks.tactile import tactile_cost_ms
 from harness.commands.publish import publish
 from harness.kernel.catalog import SIMS
 from harness.runtime import executors
 from harness.runtime.bases import ScriptedReference
 from harness.runtime.jobs import EpisodeJob
+from harness.runtime.protocol import eval_seed
 from harness.runtime.rollout import run_episode
 from harness.runtime.simulator import make_sim
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.worker import Worker, WorkerSpec
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 
+# The issue's targets (issue 14): (measure, comparison, bound).
+TARGETS = {
+    "harness_vs_adapter": (">=", 0.85),
+    "adapter_vs_engine": (">=", 0.50),
+    "speedup_2_workers": (">=", 1.8),
+    "vitar_vs_reference_episode": ("<=", 1.5),
+    "tactile_ms_per_step_markers": ("<=", 2.0),
+    "tactile_ms_per_step_images": ("<=", 10.0),
+}
 
-def harness_steps_per_second(sim, task_name: str, episodes: int) -> tuple[float, float]:
-    """Policy steps/s of whole episodes (resets included) and of the steps alone (the
-    reset + pre-phase time, measured separately on the same seeds, taken out)."""
+
+def harness_rates(sim, task_name: str, episodes: int) -> tuple[float, float]:
+    """(control steps/s of whole reference episodes, resets included; the adapter's rate
+    on those same steps)."""
     task = TASKS.get(task_name)()
-    steps, wall, reset = 0, 0.0, 0.0
-    for i in range(episodes):
+    with sim.timed() as clock:
         t0 = time.perf_counter()
-        rec = run_episode(sim, task, FrozenReference(), ScriptedReference(), 1_000_000 + i)
-        wall += time.perf_counter() - t0
-        steps += rec.steps
-        t0 = time.perf_counter()
-        task.reset(sim, 1_000_000 + i)
-        reset += time.perf_counter() - t0
-    return steps / wall, steps / (wall - reset)
+        for i in range(episodes):
+            run_episode(sim, task, FrozenReference(), ScriptedReference(), 1_000_000 + i)
+        wall = time.perf_counter() - t0
+    return clock.steps / wall, clock.steps / clock.step_seconds
 
 
 def episodes_per_second(workers: int, episodes: int) -> float:
+    """Steady-state episodes/s: from the moment every worker has returned its first
+    episode (each has built its simulator) to the last episode."""
     spec = WorkerSpec(sim="pybullet", method="reference")
-    specs = [EpisodeJob(t, i, 1_000_000 + i) for i in range(episodes // 2)
-             for t in ("lift_can", "insert_tube")]
-    t0 = time.perf_counter()
-    n = sum(1 for _ in executors.run("processes", spec, specs, workers=workers))
-    return n / (time.perf_counter() - t0)
+    jobs = [EpisodeJob(t, i, 1_000_000 + i) for i in range(episodes // 2)
+            for t in ("lift_can", "insert_tube")]
+    stamps = [time.perf_counter() for _ in executors.run("processes", spec, jobs,
+                                                         workers=workers)]
+    warm = stamps[workers - 1]
+    return (len(stamps) - workers) / (stamps[-1] - warm)
+
+
+def vitar_vs_reference(run: Path, episodes: int) -> tuple[float, float]:
+    """(seconds per ViTaR evaluation episode, per reference episode) on the same
+    evaluation starts of the run's tasks, one worker each, after a warm-up episode."""
+    tasks = trained_tasks(run)
+    jobs = [EpisodeJob(t, i, eval_seed(0, i)) for t in tasks for i in range(episodes)]
+    out = []
+    for spec in (vitar_spec(run), WorkerSpec(sim="pybullet", method="reference")):
+        worker = Worker(spec)
+        try:
+            worker(jobs[0])
+            t0 = time.perf_counter()
+            for job in jobs:
+                worker(job)
+            out.append((time.perf_counter() - t0) / len(jobs))
+        finally:
+            worker.close()
+    return out[0], out[1]
 
 
 def robosuite_osc_steps_per_second(steps: int = 200) -> tuple[float, float]:
@@ -100,6 +138,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=500, help="steps per raw measurement")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
     ap.add_argument("--sims", nargs="*", default=SIMS.names())
+    ap.add_argument("--vitar-run", help="a finished vitar run folder (default: train a "
+                                        "smoke one in a temporary folder first)")
     ap.add_argument("--json", help="also write the figures to this file")
     ap.add_argument("--publish", help="also write them as a stamped Markdown table here")
     args = ap.parse_args()
@@ -108,39 +148,68 @@ def main() -> None:
     out: dict[str, float] = {}
     for name in args.sims:
         sim = make_sim(name)
-        out[f"{name}/engine_steps_per_s"] = engine_steps_per_second(sim, args.steps)
-        out[f"{name}/adapter_steps_per_s"] = raw_steps_per_second(sim, args.steps)
+        adapter, engine = held_block_rates(sim, args.steps)
+        out[f"{name}/engine_steps_per_s"] = engine
+        out[f"{name}/adapter_steps_per_s"] = adapter
+        out[f"{name}/adapter_vs_engine"] = adapter / engine
+        ratios = []
         for task in TASKS.names():
-            whole, loop = harness_steps_per_second(sim, task, args.episodes)
-            out[f"{name}/harness_{task}_steps_per_s_with_resets"] = whole
-            out[f"{name}/harness_{task}_steps_per_s_loop_only"] = loop
+            whole, steps_alone = harness_rates(sim, task, args.episodes)
+            out[f"{name}/harness_{task}_steps_per_s"] = whole
+            out[f"{name}/harness_{task}_vs_adapter"] = whole / steps_alone
+            ratios.append(whole / steps_alone)
+        out[f"{name}/harness_vs_adapter"] = min(ratios)
         for key, ms in tactile_cost_ms(sim).items():
             out[f"{name}/{key}"] = ms
         sim.close()
     for w in (1, 2):
-        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(w, args.episodes)
+        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(w, 2 * args.episodes)
+    out["pybullet/speedup_2_workers"] = (out["pybullet/episodes_per_s_2_workers"]
+                                         / out["pybullet/episodes_per_s_1_workers"])
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(args.vitar_run) if args.vitar_run else train_smoke_vitar(Path(tmp))
+        vitar, reference = vitar_vs_reference(run, max(3, args.episodes // 2))
+    out["pybullet/vitar_episode_s"], out["pybullet/reference_episode_s"] = vitar, reference
+    out["pybullet/vitar_vs_reference_episode"] = vitar / reference
     osc, bare = robosuite_osc_steps_per_second()
     out["robosuite/own_osc_env_steps_per_s"] = osc
     out["robosuite/bare_mujoco_steps_per_s"] = bare
 
     print(f"{'measure':<56}{'value':>10}")
     for k, v in out.items():
-        print(f"{k:<56}{v:>10.1f}")
-    speedup = out["pybullet/episodes_per_s_2_workers"] / out["pybullet/episodes_per_s_1_workers"]
-    print(f"{'pybullet/speed-up, 2 workers vs 1':<56}{speedup:>10.2f}")
+        print(f"{k:<56}{v:>10.2f}")
+    print()
+    print(targets_table(out))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
     if args.publish:
-        print(f"published: {publish(args.publish, 'Speed', markdown(out), SPEED_NOTES)}")
+        text = markdown(out) + "\n\n" + targets_table(out)
+        print(f"published: {publish(args.publish, 'Speed', text, SPEED_NOTES)}")
+
+
+def targets_table(out: dict[str, float]) -> str:
+    """Every figure the targets bound, against its bound (harness_vs_adapter: the lowest
+    task's)."""
+    rows = ["| target | measured | bound | met |", "|---|---|---|---|"]
+    for key, value in out.items():
+        measure = key.split("/", 1)[1]
+        if measure in TARGETS:
+            op, bound = TARGETS[measure]
+            met = value >= bound if op == ">=" else value <= bound
+            rows.append(f"| {key} | {value:.2f} | {op} {bound} | {'yes' if met else 'NO'} |")
+    return "\n".join(rows)
 
 
 SPEED_NOTES = """Control steps per second at 20 Hz on this machine (2 cores, no GPU), one BLAS
-thread: `engine` is bare physics for one control period; `adapter` adds the contract's IK,
-the gripper servo on every substep and both pads' contacts; `harness` is whole episodes of
-the frozen reference through the rollout (observation, base chunk, clipping, judging),
-with resets and without them; `tactile` is milliseconds per control step of the tactile
-model for both pads. Figures move by 10-30% with machine load."""
+thread. `adapter` is the contract's step holding a block (IK, the gripper servo on every
+substep, the pads' update) with both pads' contacts read; `engine` is the same steps over
+the time inside the engine's physics substeps alone. `harness` is whole episodes of the
+frozen reference, resets included, as every control step the adapter ran over the wall
+time; `harness_<task>_vs_adapter` is that over the adapter's rate on the same steps.
+`tactile` is milliseconds per control step of the tactile model for both pads. The
+episodes/s of 1 and 2 workers are counted once every worker has returned its first
+episode. Figures move by 10-30% with machine load."""
 
 
 def _figure(v: float) -> str:

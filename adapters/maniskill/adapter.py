@@ -117,7 +117,7 @@ class ManiSkillAdapter(SimAdapter):
             qf[7] = servo.force(self.gripper_command, float(q[7]), float(qd[7]))
             qf[8] = servo.force(self.gripper_command, float(q[8]), float(qd[8]))
             self.robot.set_qf(qf)
-            self.scene.step()
+            self._substep()
 
     def _physics_step(self) -> None:
         self.scene.step()

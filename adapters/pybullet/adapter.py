@@ -27,6 +27,9 @@ from harness.kernel.types import BodyState, RobotState, SimState
 ARM_JOINTS = list(range(7))
 EE_LINK = 11
 PAD_LINKS = {"left": 9, "right": 10}
+# With keep_robot, a reset removes the last scene's bodies, but PyBullet keeps their shapes
+# (about 45 KB a scene); a clean reload every this many scenes bounds that at a few MB.
+RELOAD_EVERY = 100
 
 
 class PyBulletAdapter(SimAdapter):
@@ -40,17 +43,28 @@ class PyBulletAdapter(SimAdapter):
         self._urdf = builder.pybullet_panda_urdf(bool(self.engine.detailed_visuals))
         self.robot = -1
         self._built = Built(-1)
+        self._robot_only: int | None = None  # saved state of the freshly loaded robot alone
+        self._scenes_since_load = 0
 
     # ------------------------------------------------------------------ build
     def _build(self, scene: Scene) -> None:
         c = self.client
-        pb.resetSimulation(physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=1.0 / self.engine.physics_hz,
-                                     numSolverIterations=self.engine.solver_iterations,
-                                     deterministicOverlappingPairs=1, physicsClientId=c)
-        pb.setGravity(0, 0, -9.81, physicsClientId=c)
-        self.robot = builder.load_robot(c, self._urdf, self.engine.pad_friction,
-                                        self.config.pad_torsion_length)
+        self._scenes_since_load += 1
+        if self.engine.keep_robot and self._robot_only is not None \
+                and self._scenes_since_load < RELOAD_EVERY:
+            self._remove_scene()
+            pb.restoreState(stateId=self._robot_only, physicsClientId=c)
+        else:
+            pb.resetSimulation(physicsClientId=c)
+            self._scenes_since_load = 0
+            pb.setPhysicsEngineParameter(fixedTimeStep=1.0 / self.engine.physics_hz,
+                                         numSolverIterations=self.engine.solver_iterations,
+                                         deterministicOverlappingPairs=1, physicsClientId=c)
+            pb.setGravity(0, 0, -9.81, physicsClientId=c)
+            self.robot = builder.load_robot(c, self._urdf, self.engine.pad_friction,
+                                            self.config.pad_torsion_length)
+            self._robot_only = pb.saveState(physicsClientId=c) if self.engine.keep_robot \
+                else None
         self._built = Built(self.robot)
         for body in scene.bodies:
             builder.add_body(c, self._built, body)
@@ -58,6 +72,15 @@ class PyBulletAdapter(SimAdapter):
             builder.add_articulation(c, self._built, art)
         self._invalidate()
         self._set_robot(ARM_REST, self.gripper_command)
+
+    def _remove_scene(self) -> None:
+        """Take the last scene's bodies out, leaving the robot."""
+        c = self.client
+        # Newest first: PyBullet hands freed ids back last-in first-out, so the next scene's
+        # bodies get the ids (and so the contact-pair order) a fresh engine would give.
+        for bid in sorted(set(self._built.bodies.values()), reverse=True):
+            pb.removeBody(bid, physicsClientId=c)
+        self._built = Built(self.robot)
 
     # ------------------------------------------------------------------ robot
     def _set_robot(self, arm_q: np.ndarray, opening: float) -> None:
@@ -117,7 +140,7 @@ class PyBulletAdapter(SimAdapter):
             forces = [servo.force(self.gripper_command, s[0], s[1]) for s in js]
             pb.setJointMotorControlArray(self.robot, FINGER_JOINTS, pb.TORQUE_CONTROL,
                                          forces=forces, physicsClientId=c)
-            pb.stepSimulation(physicsClientId=c)
+            self._substep()
 
     def _physics_step(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)

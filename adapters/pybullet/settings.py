@@ -13,3 +13,6 @@ class PyBulletSettings:
     pad_friction: float = 1.0  # PyBullet multiplies the two bodies' coefficients
     # True: the 9 MB visual meshes (slower resets, see builder.pybullet_panda_urdf)
     detailed_visuals: bool = False
+    # True: a reset keeps the loaded robot (restored to its just-loaded state) and rebuilds
+    # only the scene; False: a reset rebuilds the whole engine and reloads the robot.
+    keep_robot: bool = True

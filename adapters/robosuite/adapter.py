@@ -125,7 +125,7 @@ class RobosuiteAdapter(SimAdapter):
         ramp = max(1, int(self.engine.setpoint_ramp * self.substeps))
         for k in range(self.substeps):
             d.ctrl[self._arm_act] = q_now + (q_target - q_now) * min(1.0, (k + 1) / ramp)
-            mj.mj_step(m, d)
+            self._substep()
         # mj_step leaves poses, Jacobians and contacts as they were *before* its last
         # integration; recompute them so every reading (and the next command) is current.
         mj.mj_forward(m, d)

@@ -54,22 +54,24 @@ def restore_error(sim: SimAdapter, steps: int = 20) -> float:
     return err
 
 
-def engine_steps_per_second(sim: SimAdapter, steps: int = 500) -> float:
-    """Control periods/s of the bare engine on the same held-block scene."""
+def held_block_rates(sim: SimAdapter, steps: int = 500) -> tuple[float, float]:
+    """(control steps/s holding a block, both pads' contacts read every step; the engine's
+    own rate on those same steps: steps over the time inside its physics substeps). Timing
+    the engine inside the adapter's steps compares like with like: a bare-engine loop
+    without the finger servo lets the fingers open and the block go (no contacts, cheap
+    steps), which made the engine look up to 4x faster than it is here."""
     grasp_block(sim)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.engine_step()
-    return steps / (time.perf_counter() - t0)
+    action = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01])
+    with sim.timed() as clock:
+        t0 = time.perf_counter()
+        for k in range(steps):
+            action[2] = 0.002 * (-1) ** k
+            sim.step(action)
+            sim.contacts("left"), sim.contacts("right")
+        wall = time.perf_counter() - t0
+    return steps / wall, steps / clock.engine_seconds
 
 
 def raw_steps_per_second(sim: SimAdapter, steps: int = 500) -> float:
     """Control steps/s holding a block, contacts of both pads read every step."""
-    grasp_block(sim)
-    action = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01])
-    t0 = time.perf_counter()
-    for k in range(steps):
-        action[2] = 0.002 * (-1) ** k
-        sim.step(action)
-        sim.contacts("left"), sim.contacts("right")
-    return steps / (time.perf_counter() - t0)
+    return held_block_rates(sim, steps)[0]

@@ -21,6 +21,7 @@ tick and keeps its state in snapshots, without knowing the tactile model.
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
@@ -98,6 +99,18 @@ class RawContact:
     tangential_force: np.ndarray | None  # world (3,), force on the object by the pad
 
 
+@dataclass
+class StepClock:
+    """Where an adapter's time goes while it is being timed (see SimAdapter.timed): its
+    control steps, the wall time inside them, and the part of that inside the engine's own
+    physics substeps. Both rates come from the same steps, so their ratio is the adapter's
+    overhead over its engine on exactly the physics it ran."""
+
+    steps: int = 0
+    step_seconds: float = 0.0
+    engine_seconds: float = 0.0
+
+
 class Snapshot:
     """Opaque, process-local handle to a saved full state (engine + Python-side state)."""
 
@@ -150,6 +163,7 @@ class SimAdapter(ABC):
         # must call _invalidate().
         self._cache: dict[str, Any] = {}
         self._pending: list[tuple[np.ndarray, float | None]] = []  # delayed tick commands
+        self.clock: StepClock | None = None  # set while timed() is active
 
     def _engine_settings(self, given: dict[str, Any]) -> Any:
         if self.settings is None:
@@ -188,7 +202,7 @@ class SimAdapter(ABC):
 
     @abstractmethod
     def _physics_step(self) -> None:
-        """One physics substep, nothing else (for benchmarks)."""
+        """One physics substep, nothing else. _actuate steps physics through _substep."""
 
     @abstractmethod
     def _raw_contacts(self, pad: str) -> list[RawContact]: ...
@@ -242,12 +256,24 @@ class SimAdapter(ABC):
         self._actuate(q, arm_step_towards(ee_target, ee, jac, q))
         self._invalidate()
 
-    def engine_step(self) -> None:
-        """One control period of bare physics (no IK, no servo, no readings): the engine's
-        own speed, for benchmarks only."""
-        for _ in range(self.substeps):
+    def _substep(self) -> None:
+        """One physics substep, its time counted while the adapter is timed."""
+        if self.clock is None:
             self._physics_step()
-        self._invalidate()
+            return
+        t0 = time.perf_counter()
+        self._physics_step()
+        self.clock.engine_seconds += time.perf_counter() - t0
+
+    @contextmanager
+    def timed(self) -> Iterator[StepClock]:
+        """Within the block, the control steps and their engine time are counted (for
+        benchmarks: the harness's share of an episode, the adapter's over its engine)."""
+        self.clock = StepClock()
+        try:
+            yield self.clock
+        finally:
+            self.clock = None
 
     # -------------------------------------------------------------- the contract
     def state(self) -> SimState:
@@ -282,6 +308,7 @@ class SimAdapter(ABC):
         """Execute one delta_ee action: one control period on the ideal robot; with a
         realism profile, spread over ticks_per_action engine periods, each command
         running latency_ticks periods late."""
+        t0 = time.perf_counter() if self.clock is not None else 0.0
         a = validate_action(action)
         act = self.config.actuation
         piece = a[:6] / act.ticks_per_action
@@ -290,6 +317,9 @@ class SimAdapter(ABC):
         for _ in range(act.ticks_per_action):
             delta, gripper = self._pending.pop(0)
             self._tick(delta, gripper)
+        if self.clock is not None:
+            self.clock.steps += 1
+            self.clock.step_seconds += time.perf_counter() - t0
 
     def _tick(self, delta: np.ndarray, gripper: float | None) -> None:
         """One engine control period towards the grasp pose moved by delta (None keeps
@@ -469,4 +499,4 @@ class SimAdapter(ABC):
 
 
 __all__ = ["Actuation", "AdapterConfig", "Kinematics", "PadSensor", "RawContact", "SimAdapter",
-           "Snapshot"]
+           "Snapshot", "StepClock"]

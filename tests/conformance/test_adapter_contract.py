@@ -241,3 +241,14 @@ def test_mesh_bodies_collide(adapter, tmp_path):
     adapter.reset_robot(Pose([0.3, -0.2, 0.4], GRASP_DOWN), GRIPPER_MAX)
     adapter.hold(20)
     assert adapter.state().bodies["mesh"].pose.p[2] == pytest.approx(h, abs=3e-3)
+
+
+def test_timed_counts_the_steps_and_the_engine_time_inside_them(adapter):
+    grasp_block(adapter)
+    with adapter.timed() as clock:
+        for a in _lift_actions(3):
+            adapter.step(a)
+    assert clock.steps == 3
+    assert 0.0 < clock.engine_seconds < clock.step_seconds
+    adapter.step(_lift_actions(1)[0])  # outside the block nothing is counted
+    assert clock.steps == 3 and adapter.clock is None
