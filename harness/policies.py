@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from harness.kernel.geometry import Pose, apply_delta_rotation, rotation_delta
+from harness.kernel.geometry import Pose, apply_delta_rotation, norm, rotation_delta
 from harness.kernel.types import GRIPPER_MAX, Observation
 
 # How much wider than its own grip a command may be before a script tightens first.
@@ -30,11 +30,11 @@ def move_towards(current: Pose, target: Pose, max_step: float, max_rot: float) -
     """The first 6 numbers of a delta_ee action moving current towards target, with the
     translation and rotation capped per step (straight line, shortest rotation)."""
     d = target.p - current.p
-    dist = np.linalg.norm(d)
+    dist = norm(d)
     if dist > max_step:
         d = d * (max_step / dist)
     r = rotation_delta(current.q, target.q)
-    ang = np.linalg.norm(r)
+    ang = norm(r)
     if ang > max_rot:
         r = r * (max_rot / ang)
     return np.concatenate([d, r])

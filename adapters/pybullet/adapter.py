@@ -96,10 +96,11 @@ class PyBulletAdapter(SimAdapter):
         """Teleports the arm while solving, then puts it back (resets only)."""
         c = self.client
         saved = [pb.getJointState(self.robot, j, physicsClientId=c)[0] for j in ARM_JOINTS]
+        fingers = self._fingers()  # they do not move while the arm is teleported
 
         def at(q: np.ndarray):
             self._teleport_arm(q)
-            return self._ee_pose(), lambda: self._jacobian(q)
+            return self._ee_pose(), lambda: self._jacobian(q, fingers)
 
         try:
             yield at
@@ -107,20 +108,25 @@ class PyBulletAdapter(SimAdapter):
             self._teleport_arm(np.array(saved))
 
     def _teleport_arm(self, q: np.ndarray) -> None:
-        for j, qj in zip(ARM_JOINTS, q):
-            pb.resetJointState(self.robot, j, float(qj), physicsClientId=self.client)
+        """Arm joints to q at zero velocity (one call: the IK does this 100 times)."""
+        pb.resetJointStatesMultiDof(self.robot, ARM_JOINTS, [[float(qj)] for qj in q],
+                                    physicsClientId=self.client)
 
     def _ee_pose(self) -> Pose:
         ls = pb.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True,
                              physicsClientId=self.client)
         return Pose(ls[4], ls[5])
 
-    def _jacobian(self, q: np.ndarray) -> np.ndarray:
-        c = self.client
-        fingers = [pb.getJointState(self.robot, j, physicsClientId=c)[0] for j in FINGER_JOINTS]
+    def _fingers(self) -> list[float]:
+        return [pb.getJointState(self.robot, j, physicsClientId=self.client)[0]
+                for j in FINGER_JOINTS]
+
+    def _jacobian(self, q: np.ndarray, fingers: list[float] | None = None) -> np.ndarray:
+        fingers = self._fingers() if fingers is None else fingers
         zeros = [0.0] * 9
         lin, ang = pb.calculateJacobian(self.robot, EE_LINK, [0.0, 0.0, 0.0],
-                                        list(q) + fingers, zeros, zeros, physicsClientId=c)
+                                        list(q) + fingers, zeros, zeros,
+                                        physicsClientId=self.client)
         return np.vstack([np.asarray(lin)[:, :7], np.asarray(ang)[:, :7]])
 
     def _arm_now(self) -> tuple[np.ndarray, Pose, np.ndarray]:

@@ -22,6 +22,14 @@ def _vec(x, n: int) -> np.ndarray:
     return a
 
 
+def norm(v) -> float:
+    """Euclidean length of a vector: sqrt(v . v), exactly what np.linalg.norm computes for
+    one, without its argument handling (a few microseconds a call, in the inner loops)."""
+    if type(v) is np.ndarray and v.ndim == 1 and v.dtype == np.float64:
+        return math.sqrt(v.dot(v))
+    return float(np.linalg.norm(v))
+
+
 def _floats(a) -> list[float]:
     return a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
 
@@ -62,7 +70,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def quat_from_rotvec(r: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(r))
+    angle = norm(r)
     if angle < 1e-12:
         return np.array([0.5 * r[0], 0.5 * r[1], 0.5 * r[2], 1.0]) / np.sqrt(
             1.0 + 0.25 * angle * angle)
@@ -72,7 +80,7 @@ def quat_from_rotvec(r: np.ndarray) -> np.ndarray:
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     q = q if q[3] >= 0 else -q  # the shorter way round
-    s = float(np.linalg.norm(q[:3]))
+    s = norm(q[:3])
     if s < 1e-12:
         return 2.0 * q[:3]
     return q[:3] / s * (2.0 * np.arctan2(s, q[3]))
@@ -90,10 +98,10 @@ class Pose:
         q = _vec(self.q, 4)
         # sqrt(q . q) is exactly what np.linalg.norm computes for a vector, minus its checks
         # (this runs for every pose an engine reports, several hundred per control step).
-        norm = math.sqrt(q.dot(q))
-        if not np.isfinite(norm) or norm < 1e-9:
+        length = math.sqrt(q.dot(q))
+        if not np.isfinite(length) or length < 1e-9:
             raise ValueError(f"quaternion must be finite and non-zero, got {q!r}")
-        object.__setattr__(self, "q", q / norm)
+        object.__setattr__(self, "q", q / length)
 
     @staticmethod
     def from_euler(p, rpy, degrees: bool = False) -> "Pose":
@@ -142,7 +150,7 @@ def rotation_distance(q1, q2) -> float:
 
 def pose_error(a: Pose, b: Pose) -> tuple[float, float]:
     """(position error in m, rotation error in rad) between two poses."""
-    return float(np.linalg.norm(a.p - b.p)), rotation_distance(a.q, b.q)
+    return norm(a.p - b.p), rotation_distance(a.q, b.q)
 
 
 def apply_delta_rotation(q, drpy) -> np.ndarray:

@@ -10,6 +10,7 @@ targets (used by every adapter's IK and by its per-step drive).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -70,13 +71,24 @@ def pose_error_vector(target: Pose, current: Pose) -> np.ndarray:
     return np.concatenate([target.p - current.p, rotation_delta(current.q, target.q)])
 
 
+_EYE7 = np.eye(7)
+_EYE7.setflags(write=False)
+
+
+@lru_cache(maxsize=4)
+def _damping_term(damping: float) -> np.ndarray:
+    term = damping ** 2 * np.eye(6)
+    term.setflags(write=False)
+    return term
+
+
 def dls_joint_step(jac: np.ndarray, err: np.ndarray, q: np.ndarray,
                    null_gain: float = 0.05, damping: float = 1e-2) -> np.ndarray:
     """Damped-least-squares joint step for a 6D world-frame pose error (translation, then
     rotation vector), with a weak pull towards ARM_REST in the null space (keeps the
     redundant elbow tidy). The one arm-control law every adapter uses."""
-    pinv = jac.T @ np.linalg.inv(jac @ jac.T + damping ** 2 * np.eye(6))
-    null = (np.eye(7) - pinv @ jac) @ (null_gain * (ARM_REST - q))
+    pinv = jac.T @ np.linalg.inv(jac @ jac.T + _damping_term(damping))
+    null = (_EYE7 - pinv @ jac) @ (null_gain * (ARM_REST - q))
     return pinv @ err + null
 
 

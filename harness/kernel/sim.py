@@ -30,7 +30,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from harness.kernel.geometry import Pose, apply_delta_rotation, quat_conj, quat_mul, quat_to_rotvec
+from harness.kernel.geometry import (
+    Pose,
+    apply_delta_rotation,
+    norm,
+    quat_conj,
+    quat_mul,
+    quat_to_rotvec,
+)
 from harness.kernel.robot import (
     ARM_LOWER,
     ARM_REST,
@@ -244,7 +251,7 @@ class SimAdapter(ABC):
             for _ in range(100):
                 ee, jacobian = at(q)
                 err = pose_error_vector(ee_pose, ee)
-                if np.linalg.norm(err) < 1e-7:
+                if norm(err) < 1e-7:
                     break
                 q = np.clip(q + dls_joint_step(jacobian(), err, q), ARM_LOWER, ARM_UPPER)
         self._invalidate()

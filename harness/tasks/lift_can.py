@@ -102,10 +102,10 @@ class LiftCanScript(ScriptedPolicy):
         if grip is not None:
             return grip
         lift_to = self.start + np.array([0.0, 0.0, LIFT_HEIGHT])
-        axis = ee.rotate(self.axis_in_ee)
-        target = upright_target(Pose(lift_to, ee.q), axis)
         if ee.p[2] < lift_to[2] - 0.01:
             target = Pose(lift_to, ee.q)  # lift first, then turn
+        else:
+            target = upright_target(Pose(lift_to, ee.q), ee.rotate(self.axis_in_ee))
         d = move_towards(ee, target, self.lift_speed, self.turn_speed)
         return np.concatenate([d, [self.grip]])
 

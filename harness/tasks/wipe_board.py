@@ -24,6 +24,8 @@ both pads (the eraser being pushed up), losing contact as the shear going away.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -54,9 +56,18 @@ def board_pose(params: dict) -> Pose:
 
 def board_height(params: dict, x: float, y: float) -> float:
     """Height of the board's surface at (x, y) (the plane of its top face)."""
-    top = board_pose(params) * Pose([0, 0, BOARD_HALF[2]])
-    n = top.axis(2)
-    return float(top.p[2] - (n[0] * (x - top.p[0]) + n[1] * (y - top.p[1])) / n[2])
+    p, n = _board_top(params["tilt"], params["height"])
+    return float(p[2] - (n[0] * (x - p[0]) + n[1] * (y - p[1])) / n[2])
+
+
+@lru_cache(maxsize=64)
+def _board_top(tilt: float, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """The top face's centre and normal (scripts ask for heights 8 times a step)."""
+    top = board_pose({"tilt": tilt, "height": height}) * Pose([0, 0, BOARD_HALF[2]])
+    p, n = top.p.copy(), top.axis(2).copy()
+    p.setflags(write=False)
+    n.setflags(write=False)
+    return p, n
 
 
 class WipeScript(ScriptedPolicy):
@@ -75,6 +86,8 @@ class WipeScript(ScriptedPolicy):
         self.grip = ep.data["grip"]
         self.bottom_in_ee = BOTTOM_IN_EE  # the eraser's face below the grasp point
         self.press = 0.0003  # m: aim the bottom this far into the surface
+        # Hold the eraser flat on the (believed) board: the hand turned by the board's tilt.
+        self.flat_q = (Rotation.from_euler("x", board["tilt"]) * DOWN).as_quat()
 
     def update(self, obs: Observation) -> None:
         if self.sim is not None:  # privileged: calibrate the eraser's reach from its real gap
@@ -86,8 +99,7 @@ class WipeScript(ScriptedPolicy):
         grip = self.settle_grip(gripper_command, self.grip)
         if grip is not None:
             return grip
-        # Hold the eraser flat on the (believed) board: the hand turned by the board's tilt.
-        q = (Rotation.from_euler("x", self.board["tilt"]) * DOWN).as_quat()
+        q = self.flat_q
         z = board_height(self.board, ee.p[0], ee.p[1]) - self.press + self.bottom_in_ee
         if ee.p[2] - z > 0.002:  # first down onto the board
             target = Pose([ee.p[0], ee.p[1], z], q)
