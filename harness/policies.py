@@ -43,7 +43,7 @@ def move_towards(current: Pose, target: Pose, max_step: float, max_rot: float) -
 def predict(pose: Pose, action: np.ndarray) -> Pose:
     """Where the grasp frame would be after an action if the robot tracked it exactly
     (how scripted policies extrapolate the steps of a chunk)."""
-    return Pose(pose.p + action[:3], apply_delta_rotation(pose.q, action[3:6]))
+    return Pose.from_arrays(pose.p + action[:3], apply_delta_rotation(pose.q, action[3:6]))
 
 
 def approach_gripper(current: float, target: float, rate: float = 0.02) -> float:
@@ -87,7 +87,7 @@ class ScriptedPolicy(ChunkPolicy):
         for k in range(self.chunk_size):
             a = np.asarray(self.rule(ee, grip), dtype=float)
             chunk[k] = a
-            ee, grip = predict(ee, a), float(np.clip(a[6], 0.0, GRIPPER_MAX))
+            ee, grip = predict(ee, a), min(max(float(a[6]), 0.0), GRIPPER_MAX)
         return chunk
 
     def keep_tighter_grip(self, gripper_command: float) -> None:

@@ -30,6 +30,14 @@ def norm(v) -> float:
     return float(np.linalg.norm(v))
 
 
+def _unit(q: np.ndarray) -> np.ndarray:
+    """q / |q|, |q| as sqrt(q . q): exactly what np.linalg.norm computes for a vector."""
+    length = math.sqrt(q.dot(q))
+    if not 1e-9 <= length < math.inf:
+        raise ValueError(f"quaternion must be finite and non-zero, got {q!r}")
+    return q / length
+
+
 def _floats(a) -> list[float]:
     return a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
 
@@ -95,13 +103,17 @@ class Pose:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "p", _vec(self.p, 3))
-        q = _vec(self.q, 4)
-        # sqrt(q . q) is exactly what np.linalg.norm computes for a vector, minus its checks
-        # (this runs for every pose an engine reports, several hundred per control step).
-        length = math.sqrt(q.dot(q))
-        if not np.isfinite(length) or length < 1e-9:
-            raise ValueError(f"quaternion must be finite and non-zero, got {q!r}")
-        object.__setattr__(self, "q", q / length)
+        object.__setattr__(self, "q", _unit(_vec(self.q, 4)))
+
+    @classmethod
+    def from_arrays(cls, p: np.ndarray, q: np.ndarray) -> "Pose":
+        """The same pose as Pose(p, q) for float64 arrays p (3,) and q (4,) the caller has
+        just made, without the constructor's conversions: several hundred poses are made
+        every control step, and the checks were most of their cost."""
+        pose = object.__new__(cls)
+        object.__setattr__(pose, "p", p)
+        object.__setattr__(pose, "q", _unit(q))
+        return pose
 
     @staticmethod
     def from_euler(p, rpy, degrees: bool = False) -> "Pose":
@@ -118,10 +130,10 @@ class Pose:
 
     def inv(self) -> "Pose":
         qi = quat_conj(self.q)
-        return Pose(-quat_rotate(qi, self.p), qi)
+        return Pose.from_arrays(-quat_rotate(qi, self.p), qi)
 
     def __mul__(self, other: "Pose") -> "Pose":
-        return Pose(self.p + quat_rotate(self.q, other.p), quat_mul(self.q, other.q))
+        return Pose.from_arrays(self.p + quat_rotate(self.q, other.p), quat_mul(self.q, other.q))
 
     def apply(self, points) -> np.ndarray:
         """Transform points (3,) or (N, 3) from this frame to the parent frame."""

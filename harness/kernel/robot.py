@@ -37,7 +37,8 @@ _PAD_QUATS_IN_EE = {pad: Rotation.from_matrix(m).as_quat()
 
 def pad_pose_from_ee(ee: Pose, opening: float, pad: str) -> Pose:
     """Pose of a pad's gel-surface frame, given the grasp frame and the finger opening."""
-    return ee * Pose([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0], _PAD_QUATS_IN_EE[pad])
+    offset = np.array([0.0, PAD_SIDE_SIGN[pad] * opening, 0.0])
+    return ee * Pose.from_arrays(offset, _PAD_QUATS_IN_EE[pad])
 
 
 @dataclass(frozen=True)

@@ -109,7 +109,7 @@ def execute(sim: SimAdapter, task: Task, ep: Episode, action: np.ndarray, cfg: R
     if not np.all(np.isfinite(action)):
         return "invalid_action"
     a = clip_action(action, sim.gripper_command, cfg)
-    progress.clipped += int(not np.allclose(a, action))
+    progress.clipped += int(not _close(a, action))
     sim.step(a)
     progress.steps += 1
     progress.max_press = max(progress.max_press, press_mm(sim))
@@ -119,6 +119,12 @@ def execute(sim: SimAdapter, task: Task, ep: Episode, action: np.ndarray, cfg: R
     if reason:
         return reason
     return "success" if task.success(sim, ep) else None
+
+
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """np.allclose(a, b) for finite arrays (its default tolerances), without its handling
+    of infinities and NaNs, which costs more than the comparison."""
+    return bool(np.all(np.abs(a - b) <= 1e-8 + 1e-5 * np.abs(b)))
 
 
 def check_chunk(chunk: np.ndarray, cfg: RolloutConfig) -> np.ndarray:
