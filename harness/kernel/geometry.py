@@ -147,6 +147,12 @@ class Pose:
         """Column i of the rotation matrix: this frame's x (0), y (1) or z (2) axis."""
         return self.matrix[:, i]
 
+    def frozen(self) -> "Pose":
+        """This pose with read-only arrays: for poses cached and shared between callers."""
+        self.p.setflags(write=False)
+        self.q.setflags(write=False)
+        return self
+
     def as_array(self) -> np.ndarray:
         return np.concatenate([self.p, self.q])
 

@@ -19,11 +19,18 @@ or privilege can tell.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.kernel.geometry import Pose, apply_delta_rotation, rotation_delta, rotation_distance
+from harness.kernel.geometry import (
+    Pose,
+    apply_delta_rotation,
+    norm,
+    rotation_delta,
+    rotation_distance,
+)
 from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import Observation
@@ -92,9 +99,11 @@ class InsertionSpec:
         return max(0.0, self.held_half_width() - self.grip_force / GRIP_STIFFNESS)
 
 
+@lru_cache(maxsize=256)  # judged every step: once per episode is enough
 def hole_frame(spec: InsertionSpec, slot_x: float, slot_y: float, incline: float) -> Pose:
     c = spec.hole_centre
-    return Pose([c[0] + slot_x, c[1] + slot_y, c[2]], Rotation.from_euler("y", incline).as_quat())
+    return Pose([c[0] + slot_x, c[1] + slot_y, c[2]],
+                Rotation.from_euler("y", incline).as_quat()).frozen()
 
 
 def block_shapes(spec: InsertionSpec) -> tuple[Shape, ...]:
@@ -126,9 +135,11 @@ def peg_in_ee(spec: InsertionSpec, pitch: float = 0.0) -> Pose:
             Pose([0.0, 0.0, spec.tip_to_grasp], Rotation.from_euler("x", np.pi).as_quat()))
 
 
+@lru_cache(maxsize=16)
 def peg_body_offset(spec: InsertionSpec) -> Pose:
     """The peg body's frame in the peg (tip) frame: its centre, z pointing to the tip."""
-    return Pose([0.0, 0.0, spec.peg_length / 2.0], Rotation.from_euler("x", np.pi).as_quat())
+    return Pose([0.0, 0.0, spec.peg_length / 2.0],
+                Rotation.from_euler("x", np.pi).as_quat()).frozen()
 
 
 class InsertionScript(ScriptedPolicy):
@@ -148,6 +159,8 @@ class InsertionScript(ScriptedPolicy):
         self.grip = self.spec.grip_opening()
         self.peg_in_ee = peg_in_ee
         self.best_depth, self.stalled, self.backing_off = -1.0, 0, False
+        self.hole_inv = hole.inv()
+        self._turn_target: tuple[Pose, np.ndarray] | None = None  # (peg_in_ee, its q)
 
     def update(self, obs: Observation) -> None:
         self.keep_tighter_grip(obs.robot.gripper_command)
@@ -156,7 +169,7 @@ class InsertionScript(ScriptedPolicy):
         # privileged: the peg's real pose in the hand, and whether it is still advancing
         peg = self.task.peg_pose(self.sim)
         self.peg_in_ee = obs.robot.ee_pose.inv() * peg
-        depth = -self.hole.inv().apply(peg.p)[2]
+        depth = -self.hole_inv.apply(peg.p)[2]
         if self._advancing(obs.robot.ee_pose):  # only a push that gets nowhere is a jam
             self.stalled = self.stalled + 1 if depth < self.best_depth + 5e-4 else 0
         self.best_depth = max(self.best_depth, depth)
@@ -167,10 +180,10 @@ class InsertionScript(ScriptedPolicy):
 
     def _tip(self, ee: Pose) -> tuple[Pose, np.ndarray]:
         peg = ee * self.peg_in_ee
-        return peg, self.hole.inv().apply(peg.p)
+        return peg, self.hole_inv.apply(peg.p)
 
-    def _advancing(self, ee: Pose) -> bool:
-        peg, tip = self._tip(ee)
+    def _advancing(self, ee: Pose, peg_tip: tuple[Pose, np.ndarray] | None = None) -> bool:
+        peg, tip = peg_tip or self._tip(ee)
         # Centred enough to go down: the rest is corrected on the way (the goal is on the
         # axis), and a tighter gate stutters on the tracking error of a moving arm.
         aligned = (np.linalg.norm(tip[:2]) < 1e-3
@@ -183,33 +196,38 @@ class InsertionScript(ScriptedPolicy):
             return grip
         peg, tip = self._tip(ee)
         goal = np.array([0.0, 0.0, min(tip[2], self.spec.approach_height)])
-        if self._advancing(ee):
+        if self._advancing(ee, (peg, tip)):
             # on towards the target depth; deeper than it (pushed there by another policy,
             # or believed shallower than it is), it holds: a peg in is never pulled back
             goal = np.array([0.0, 0.0, min(tip[2], max(-self.spec.target_depth,
                                                        tip[2] - self.speed))])
         if self.backing_off:
             goal = np.array([0.0, 0.0, self.spec.approach_height])
-        return np.concatenate([self._move_tip(ee, goal), [self.grip]])
+        return np.concatenate([self._move_tip(ee, goal, peg.p), [self.grip]])
 
-    def _move_tip(self, ee: Pose, goal: np.ndarray) -> np.ndarray:
-        """A delta_ee motion that turns the peg towards the hole's axis about its tip and
-        moves the tip towards goal (hole frame), each capped per step. Turning about the
-        grasp instead would swing the tip by lever x angle into the rim."""
-        target_q = (self.hole * self.peg_in_ee.inv()).q
-        turn = rotation_delta(ee.q, target_q)
-        angle = np.linalg.norm(turn)
+    def _move_tip(self, ee: Pose, goal: np.ndarray, tip_now: np.ndarray) -> np.ndarray:
+        """A delta_ee motion that turns the peg towards the hole's axis about its tip (now
+        at tip_now) and moves the tip towards goal (hole frame), each capped per step.
+        Turning about the grasp instead would swing the tip by lever x angle into the rim."""
+        turn = rotation_delta(ee.q, self._target_q())
+        angle = norm(turn)
         if angle > MAX_TURN:
             turn = turn * (MAX_TURN / angle)
         q_next = apply_delta_rotation(ee.q, turn)
-        tip_now = (ee * self.peg_in_ee).p
         move = self.hole.apply(goal) - tip_now
-        dist = np.linalg.norm(move)
+        dist = norm(move)
         cap = max(self.speed, 0.004)
         if dist > cap:
             move = move * (cap / dist)
         ee_next = (tip_now + move) - Pose(q=q_next).rotate(self.peg_in_ee.p)
         return np.concatenate([ee_next - ee.p, turn])
+
+    def _target_q(self) -> np.ndarray:
+        """The grasp orientation that puts the peg on the hole's axis (changes only when
+        update() re-measures the peg in the hand)."""
+        if self._turn_target is None or self._turn_target[0] is not self.peg_in_ee:
+            self._turn_target = (self.peg_in_ee, (self.hole * self.peg_in_ee.inv()).q)
+        return self._turn_target[1]
 
 
 class Insertion(Task):

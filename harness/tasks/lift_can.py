@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.kernel.geometry import Pose
+from harness.kernel.geometry import Pose, norm
 from harness.kernel.scene import Body as SceneBody
 from harness.kernel.scene import Cylinder, Scene, Shape
 from harness.kernel.sim import SimAdapter
@@ -52,9 +52,11 @@ def can_axis(sim: SimAdapter, body: str = "can") -> np.ndarray:
 def upright_target(ee: Pose, axis_world: np.ndarray) -> Pose:
     """The grasp orientation that turns the (signed) can axis onto world z by the
     shortest rotation."""
-    a = axis_world / np.linalg.norm(axis_world)
-    cross = np.cross(a, [0.0, 0.0, 1.0])
-    s, c = np.linalg.norm(cross), float(a[2])
+    a = axis_world / norm(axis_world)
+    ax, ay, az = a.tolist()
+    # a x (0, 0, 1), written out as np.cross computes it (a few us instead of ~20)
+    cross = np.array([ay * 1.0 - az * 0.0, az * 0.0 - ax * 1.0, ax * 0.0 - ay * 0.0])
+    s, c = norm(cross), float(a[2])
     if s < 1e-9:
         return ee
     rot = Rotation.from_rotvec(cross / s * np.arctan2(s, c))
