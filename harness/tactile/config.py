@@ -9,6 +9,7 @@ picture is the gel seen from the object's side.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -115,12 +116,16 @@ class Grid:
         return np.stack([row, col])
 
 
+@lru_cache(maxsize=8)  # read several times per pad and step
 def marker_reference_mm(cfg: TactileConfig) -> np.ndarray:
-    """(63, 2) marker rest positions (x, y) in mm, row-major over the 7 rows of 9."""
+    """(63, 2) marker rest positions (x, y) in mm, row-major over the 7 rows of 9
+    (read-only: shared by every reading)."""
     xs = (np.arange(cfg.marker_cols) - (cfg.marker_cols - 1) / 2.0) * cfg.marker_pitch_mm
     ys = (np.arange(cfg.marker_rows) - (cfg.marker_rows - 1) / 2.0) * cfg.marker_pitch_mm
     xx, yy = np.meshgrid(xs, ys)
-    return np.stack([xx.ravel(), yy.ravel()], axis=1)
+    ref = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    ref.setflags(write=False)
+    return ref
 
 
 def mm_to_px(cfg: TactileConfig, xy_mm: np.ndarray) -> np.ndarray:

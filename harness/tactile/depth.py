@@ -45,10 +45,14 @@ def surfaces_of(scene: Scene) -> dict[str, Surface]:
     return out
 
 
+def has_relief(texture: TactileTexture | None) -> bool:
+    return not (texture is None or texture.kind == "smooth" or texture.amplitude_mm <= 0)
+
+
 def texture_relief_mm(texture: TactileTexture | None, points_obj_m: np.ndarray) -> np.ndarray:
     """Height (mm, towards the gel) the texture adds at surface points in the object's frame.
     Ridges run around the body's local z axis (rings on a can); bumps form a 3D lattice."""
-    if texture is None or texture.kind == "smooth" or texture.amplitude_mm <= 0:
+    if not has_relief(texture):
         return np.zeros(len(points_obj_m))
     k = 2.0 * np.pi / (texture.pitch_mm * 1e-3)
     if texture.kind == "ridges":
@@ -76,14 +80,17 @@ def surface_standoff_mm(patch: ContactPatch, surface: Surface | None,
     pixels = grid.points_m()
     found = None
     if surface is not None and patch.object_pose is not None:
-        found = surface_height(surface.shapes, patch.object_pose, pixels)
+        # the hit points only matter for a texture's relief (a smooth one adds 0 exactly)
+        found = surface_height(surface.shapes, patch.object_pose, pixels,
+                               with_hits=has_relief(surface.texture))
     if found is None:
         height_mm = _height_from_points(patch, pixels) * 1e3
     else:
         h, hits = found
         height_mm = h * 1e3
-        hit = np.isfinite(h)
-        height_mm[hit] -= texture_relief_mm(surface.texture, hits[hit])
+        if hits is not None:
+            hit = np.isfinite(h)
+            height_mm[hit] -= texture_relief_mm(surface.texture, hits[hit])
     finite = np.isfinite(height_mm)
     if not finite.any():
         return np.full(grid.shape, np.inf)

@@ -79,15 +79,15 @@ def _entry(shape: Shape, o: np.ndarray, d: np.ndarray) -> np.ndarray | None:
     return None  # meshes: the caller falls back to the engine's contact points
 
 
-def surface_height(shapes: tuple[Shape, ...], object_pose: Pose,
-                   pixels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def surface_height(shapes: tuple[Shape, ...], object_pose: Pose, pixels_m: np.ndarray,
+                   with_hits: bool = True) -> tuple[np.ndarray, np.ndarray | None] | None:
     """Height (m, along the pad normal) of the object's near surface above each pixel,
-    +inf where the ray misses, and the hit points in the object's frame (for texture).
-    None if a shape has no analytic form."""
+    +inf where the ray misses, and the hit points in the object's frame (for texture; None
+    unless with_hits). None if a shape has no analytic form."""
     n = len(pixels_m)
     origins = np.column_stack([pixels_m, np.full(n, RAY_START)])
     best = np.full(n, np.inf)
-    hits = np.zeros((n, 3))
+    hits = np.zeros((n, 3)) if with_hits else None
     for shape in shapes:
         in_pad = object_pose * shape.local_pose
         inv = in_pad.inv()
@@ -98,5 +98,6 @@ def surface_height(shapes: tuple[Shape, ...], object_pose: Pose,
             return None
         closer = t < best
         best[closer] = t[closer]
-        hits[closer] = shape.local_pose.apply(o[closer] + t[closer, None] * d)
+        if hits is not None:
+            hits[closer] = shape.local_pose.apply(o[closer] + t[closer, None] * d)
     return best + RAY_START, hits

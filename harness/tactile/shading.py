@@ -33,9 +33,13 @@ def _lights() -> np.ndarray:
                      np.full(3, np.sin(el))], axis=1)
 
 
+_LIGHTS = _lights()
+_LIGHTS.setflags(write=False)
+
+
 def _phong(normals: np.ndarray) -> np.ndarray:
     """(..., 3) per-light intensity for unit normals (..., 3); viewer along +z."""
-    lights = _lights().astype(normals.dtype)
+    lights = _LIGHTS.astype(normals.dtype)
     ndotl = normals @ lights.T
     reflect_z = 2.0 * ndotl * normals[..., 2:3] - lights[:, 2]
     spec = np.clip(reflect_z, 0.0, None) ** SHININESS
@@ -66,9 +70,10 @@ def normals_from_depth(depth_mm: np.ndarray, mm_per_px: float) -> np.ndarray:
 
 def draw_markers(img: np.ndarray, cfg: TactileConfig, xy_mm: np.ndarray) -> None:
     radius = int(round(MARKER_RADIUS_MM / cfg.mm_per_px * (1 << _SHIFT)))
-    for u, v in mm_to_px(cfg, xy_mm):
-        centre = (int(round(u * (1 << _SHIFT))), int(round(v * (1 << _SHIFT))))
-        cv2.circle(img, centre, radius, MARKER_COLOUR, -1, cv2.LINE_AA, _SHIFT)
+    # np.rint rounds half to even, as round() does: the same centres, rounded at once
+    centres = np.rint(mm_to_px(cfg, xy_mm) * (1 << _SHIFT)).astype(int).tolist()
+    for u, v in centres:
+        cv2.circle(img, (u, v), radius, MARKER_COLOUR, -1, cv2.LINE_AA, _SHIFT)
 
 
 def shade(cfg: TactileConfig, depth_mm: np.ndarray, markers_mm: np.ndarray,
