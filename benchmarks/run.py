@@ -53,6 +53,7 @@ TARGETS = {
     "harness_vs_adapter": (">=", 0.85),
     "adapter_vs_engine": (">=", 0.50),
     "speedup_2_workers": (">=", 1.8),
+    "vitar_vs_reference_step": ("<=", 1.5),
     "vitar_vs_reference_episode": ("<=", 1.5),
     "tactile_ms_per_step_markers": ("<=", 2.0),
     "tactile_ms_per_step_images": ("<=", 10.0),
@@ -71,35 +72,47 @@ def harness_rates(sim, task_name: str, episodes: int) -> tuple[float, float]:
     return clock.steps / wall, clock.steps / clock.step_seconds
 
 
-def episodes_per_second(workers: int, episodes: int) -> float:
-    """Steady-state episodes/s: from the moment every worker has returned its first
-    episode (each has built its simulator) to the last episode."""
+def episodes_per_second(workers: int, episodes: int, repeats: int = 3) -> float:
+    """Steady-state episodes/s, the best of `repeats` runs (this VM's throughput moves by
+    20% between runs; the best is the least disturbed): from the moment every worker has
+    returned its first episode (each has built its simulator) to the last episode."""
     spec = WorkerSpec(sim="pybullet", method="reference")
     jobs = [EpisodeJob(t, i, 1_000_000 + i) for i in range(episodes // 2)
             for t in ("lift_can", "insert_tube")]
-    stamps = [time.perf_counter() for _ in executors.run("processes", spec, jobs,
-                                                         workers=workers)]
-    warm = stamps[workers - 1]
-    return (len(stamps) - workers) / (stamps[-1] - warm)
+    best = 0.0
+    for _ in range(repeats):
+        stamps = [time.perf_counter() for _ in executors.run("processes", spec, jobs,
+                                                             workers=workers)]
+        warm = stamps[workers - 1]
+        best = max(best, (len(stamps) - workers) / (stamps[-1] - warm))
+    return best
 
 
-def vitar_vs_reference(run: Path, episodes: int) -> tuple[float, float]:
-    """(seconds per ViTaR evaluation episode, per reference episode) on the same
-    evaluation starts of the run's tasks, one worker each, after a warm-up episode."""
+def vitar_vs_reference(run: Path, episodes: int) -> dict[str, float]:
+    """A ViTaR evaluation against the reference on the same evaluation starts of the run's
+    tasks, one worker each, after a warm-up episode: seconds per episode and per control
+    step (pre-phase included). Per step is the method's own cost: a ViTaR episode that
+    saves a grasp the reference drops runs longer, and no speed-up can change that."""
     tasks = trained_tasks(run)
     jobs = [EpisodeJob(t, i, eval_seed(0, i)) for t in tasks for i in range(episodes)]
-    out = []
-    for spec in (vitar_spec(run), WorkerSpec(sim="pybullet", method="reference")):
+    out = {}
+    for name, spec in (("vitar", vitar_spec(run)),
+                       ("reference", WorkerSpec(sim="pybullet", method="reference"))):
         worker = Worker(spec)
         try:
             worker(jobs[0])
-            t0 = time.perf_counter()
-            for job in jobs:
-                worker(job)
-            out.append((time.perf_counter() - t0) / len(jobs))
+            with worker.ctx.sim.timed() as clock:
+                t0 = time.perf_counter()
+                for job in jobs:
+                    worker(job)
+                wall = time.perf_counter() - t0
         finally:
             worker.close()
-    return out[0], out[1]
+        out[f"{name}_episode_s"] = wall / len(jobs)
+        out[f"{name}_step_ms"] = wall / clock.steps * 1e3
+    out["vitar_vs_reference_episode"] = out["vitar_episode_s"] / out["reference_episode_s"]
+    out["vitar_vs_reference_step"] = out["vitar_step_ms"] / out["reference_step_ms"]
+    return out
 
 
 def robosuite_osc_steps_per_second(steps: int = 200) -> tuple[float, float]:
@@ -137,6 +150,8 @@ def main() -> None:
                                  formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--steps", type=int, default=500, help="steps per raw measurement")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per measurement")
+    ap.add_argument("--worker-episodes", type=int, default=120,
+                    help="episodes per executor measurement (1 and 2 workers)")
     ap.add_argument("--sims", nargs="*", default=SIMS.names())
     ap.add_argument("--vitar-run", help="a finished vitar run folder (default: train a "
                                         "smoke one in a temporary folder first)")
@@ -163,14 +178,14 @@ def main() -> None:
             out[f"{name}/{key}"] = ms
         sim.close()
     for w in (1, 2):
-        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(w, 2 * args.episodes)
+        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(
+            w, args.worker_episodes)
     out["pybullet/speedup_2_workers"] = (out["pybullet/episodes_per_s_2_workers"]
                                          / out["pybullet/episodes_per_s_1_workers"])
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(args.vitar_run) if args.vitar_run else train_smoke_vitar(Path(tmp))
-        vitar, reference = vitar_vs_reference(run, max(3, args.episodes // 2))
-    out["pybullet/vitar_episode_s"], out["pybullet/reference_episode_s"] = vitar, reference
-    out["pybullet/vitar_vs_reference_episode"] = vitar / reference
+        for key, value in vitar_vs_reference(run, args.episodes).items():
+            out[f"pybullet/{key}"] = value
     osc, bare = robosuite_osc_steps_per_second()
     out["robosuite/own_osc_env_steps_per_s"] = osc
     out["robosuite/bare_mujoco_steps_per_s"] = bare
