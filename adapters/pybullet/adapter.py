@@ -2,8 +2,8 @@
 
 240 Hz physics (12 substeps per 20 Hz control step), arm joints servoed to the DLS step of
 the delta_ee target, fingers under the common compliant servo in torque mode, and in-memory
-saveState/restoreState, which is exact in PyBullet (contact caches included). The scene is
-built by builder.py.
+saveState/restoreState (exact but for compound shapes, README.md). A reset keeps the loaded
+robot and rebuilds only the scene (builder.py builds it).
 """
 
 from __future__ import annotations

@@ -142,7 +142,7 @@ def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
 
     def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
         if spec.rule == "contact_events":
-            kind = events.update(obs.tactile.m)
+            kind = events.update(lambda: obs.tactile.m)
             if kind:
                 eligible.append((step, kind))
             return

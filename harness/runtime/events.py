@@ -16,6 +16,7 @@ same points. It reads only what a method observes (m), never the engine.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,10 @@ class EventConfig:
     refractory: int = 4  # steps after an event before the next may fire
 
 
+def _read(m: np.ndarray | Callable[[], np.ndarray]) -> np.ndarray:
+    return np.asarray(m() if callable(m) else m, dtype=float)
+
+
 class ContactEvents:
     """Feed it m at every decision; it says which event (if any) that observation is, if
     it is one of the kinds it decides at (`decides_at`, e.g. a task's decision_events).
@@ -59,15 +64,17 @@ class ContactEvents:
         self._ref: np.ndarray | None = None
         self._quiet = 0
 
-    def update(self, m: np.ndarray) -> str | None:
-        m = np.asarray(m, dtype=float)
+    def update(self, m: np.ndarray | Callable[[], np.ndarray]) -> str | None:
+        """m, or a function that reads it: then it is read only when the detector needs it
+        (not in the refractory steps after an event, where m costs ~1 ms for nothing)."""
         if self._ref is None:  # the hand-over: the pre-phase has closed the gripper
-            return self._fire(m, "grasp")
+            return self._fire(_read(m), "grasp")
         if self._quiet > 0:
             self._quiet -= 1
             return None
-        kind = self._kind(m - self._ref)
-        return self._fire(m, kind) if kind else None
+        now = _read(m)
+        kind = self._kind(now - self._ref)
+        return self._fire(now, kind) if kind else None
 
     def _fire(self, m: np.ndarray, kind: str) -> str | None:
         self._ref, self._quiet = m, self.cfg.refractory - 1

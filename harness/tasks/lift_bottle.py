@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.kernel.geometry import Pose
+from harness.kernel.geometry import Pose, norm
 from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, Observation
@@ -92,7 +92,7 @@ class LiftBottleScript(LiftCanScript):
         if gripper_command > self.grip + 1e-4 or axis[2] < 0.999:
             return super().rule(ee, gripper_command)  # grip, lift, turn upright
         base = ee.apply(self.base_in_ee)
-        off = np.linalg.norm(base[:2] - SPOT[:2])
+        off = norm(base[:2] - SPOT[:2])
         if off > 0.01:
             goal = np.array([SPOT[0], SPOT[1], max(base[2], SPOT[2] + 0.03)])
         elif off > 0.003:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from harness.kernel import scipy_rotation as sr
 from harness.kernel.geometry import Pose, norm
 from harness.kernel.scene import Body as SceneBody
 from harness.kernel.scene import Cylinder, Scene, Shape
@@ -59,8 +60,8 @@ def upright_target(ee: Pose, axis_world: np.ndarray) -> Pose:
     s, c = norm(cross), float(a[2])
     if s < 1e-9:
         return ee
-    rot = Rotation.from_rotvec(cross / s * np.arctan2(s, c))
-    return Pose(ee.p, (rot * ee.rotation).as_quat())
+    turn = sr.rotvec_quat(cross / s * np.arctan2(s, c))
+    return Pose(ee.p, sr.compose(turn, sr.unit_quat(ee.q)))  # scipy's numbers, cheaper
 
 
 class LiftCanScript(ScriptedPolicy):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.kernel.geometry import Pose
+from harness.kernel.geometry import Pose, norm
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, Observation
 from harness.policies import ScriptedPolicy, SpotRelease, move_towards
@@ -80,7 +80,7 @@ class PlaceScript(ScriptedPolicy):
         if grip is not None:  # tighten to the script's grip first
             return grip
         base = ee.apply(self.base_in_ee)
-        off = np.linalg.norm(base[:2] - self.spot.base[:2])
+        off = norm(base[:2] - self.spot.base[:2])
         if off > 0.01:
             # straight up to the carry height first, then across at it
             if self.spot.carry_height - base[2] > 0.005:

@@ -55,6 +55,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from harness.kernel import scipy_rotation as sr
 from harness.kernel.geometry import Pose
 from harness.kernel.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
 from harness.kernel.sim import SimAdapter
@@ -107,6 +108,7 @@ BIT_ENTERS = -PLATE_THICK - BIT_TOP  # the pull at which the bit reaches the pla
 CLEARANCE = float(np.arcsin((NOTCH_HALF - BIT_HALF_THICK) / BIT_LEN))
 
 DOWN = Rotation.from_euler("x", np.pi)  # grasp frame pointing down, x along world x
+_DOWN_QUAT = DOWN.as_quat().tolist()
 
 
 def _box(x0: float, x1: float, y0: float, y1: float, z0: float, z1: float,
@@ -168,7 +170,8 @@ def wrap(a: float) -> float:
 
 
 def grasp_rotation(yaw: float) -> np.ndarray:
-    return (Rotation.from_euler("z", yaw) * DOWN).as_quat()
+    # (Rotation.from_euler("z", yaw) * DOWN).as_quat(), with scipy's numbers, cheaper
+    return sr.compose(sr.axis_quat("z", float(yaw)), _DOWN_QUAT)
 
 
 class KeyScript(ScriptedPolicy):

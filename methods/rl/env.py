@@ -142,7 +142,7 @@ class DecisionEnv(gym.Env):
         while progress.steps < task.horizon and stop is None:
             obs = observe(self.sim, task, ep)
             chunk = np.asarray(self.base.act(obs), dtype=float)
-            if schedule.due(obs.tactile.m):
+            if schedule.due(lambda o=obs: o.tactile.m):  # read only if needed
                 delta = yield self._vector(obs, chunk)
                 if delta is not None:
                     schedule.start(delta, len(chunk))

@@ -15,6 +15,8 @@ means, and the decision-time inputs. One definition for training (env.py) and de
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from gymnasium import spaces
 
@@ -47,8 +49,9 @@ class DecisionSchedule:
         self._chunks = cfg.branches.intervention_chunks
         self._pending, self._delta = 0, np.zeros(7)
 
-    def due(self, m: np.ndarray) -> bool:
-        """Feed the detector this observation's m; True if a decision is due now."""
+    def due(self, m: np.ndarray | Callable[[], np.ndarray]) -> bool:
+        """Feed the detector this observation's m (or a function reading it, read only if
+        the detector needs it); True if a decision is due now."""
         event = self._events is None or self._events.update(m) is not None
         return event and self._pending == 0
 

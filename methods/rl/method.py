@@ -215,7 +215,7 @@ class RLBaseline(Method):
         self._schedule = DecisionSchedule(info.task, self.cfg.vitar)
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
-        if self._schedule.due(obs.tactile.m):
+        if self._schedule.due(lambda: obs.tactile.m):
             model, actions, bounds = self.loaded(self._task)
             x = decision_vector(obs, base_chunk, self._task, self._horizon, bounds,
                                 self.cfg.vitar.use_m)

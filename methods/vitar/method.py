@@ -173,7 +173,7 @@ class ViTaR(Method):
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
         # the detector sees every observation, also while a residual is in force
-        decides = self._events is None or self._events.update(obs.tactile.m) is not None
+        decides = self._events is None or self._events.update(lambda: obs.tactile.m) is not None
         if self._pending > 0:  # the chosen residual lasts its whole chunk
             self._pending -= 1
             return base_chunk + self._delta
