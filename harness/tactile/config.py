@@ -9,7 +9,7 @@ picture is the gel seen from the object's side.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -93,9 +93,16 @@ class Grid:
         return len(self.y), len(self.x)
 
     def points_m(self) -> np.ndarray:
-        """(H*W, 2) pixel centres in metres, row-major."""
+        """(H*W, 2) pixel centres in metres, row-major (read-only, made once per grid)."""
+        return self._points_hw.reshape(-1, 2)
+
+    @cached_property
+    def _points_hw(self) -> np.ndarray:
+        """(H, W, 2) pixel centres in metres; a sub-grid's are a slice of its parent's."""
         xx, yy = np.meshgrid(self.x, self.y)
-        return np.stack([xx.ravel(), yy.ravel()], axis=1) * 1e-3
+        points = (np.stack([xx.ravel(), yy.ravel()], axis=1) * 1e-3).reshape(*self.shape, 2)
+        points.setflags(write=False)
+        return points
 
     def window(self, lo_mm: np.ndarray, hi_mm: np.ndarray) -> tuple[slice, slice]:
         """(rows, cols) slices of the pixels whose centres lie in [lo, hi] (x, y in mm)."""
@@ -106,7 +113,9 @@ class Grid:
         return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
     def sub(self, rows: slice, cols: slice) -> "Grid":
-        return Grid(self.x[cols], self.y[rows], self.spacing_mm)
+        grid = Grid(self.x[cols], self.y[rows], self.spacing_mm)
+        grid.__dict__["_points_hw"] = self._points_hw[rows, cols]  # the same numbers, sliced
+        return grid
 
     def index_of(self, xy_mm: np.ndarray) -> np.ndarray:
         """Fractional (row, col) indices of points given in mm, for interpolation."""
