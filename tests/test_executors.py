@@ -184,3 +184,45 @@ def test_a_killed_ray_actor_costs_only_its_job():
     assert lost[:2] == ("lost", 1) and "worker died" in lost[2]
 
 
+
+
+class DiesWhileBuilding(pool.Pool):
+    """A pool whose worker is killed while it is being built the first `deaths` times it
+    is started, then builds and answers at once."""
+
+    def __init__(self, deaths):
+        self.deaths, self.starts, self.news = deaths, 0, []
+
+    def start(self, i):
+        self.starts += 1
+        built = self.starts > self.deaths
+        self.news = [(0, pool.READY if built else pool.UNBUILT,
+                      None if built else "worker died (signal SIGKILL) before it was built")]
+
+    def give(self, i, job):
+        self.job = job
+
+    def wait(self, busy, timeout):
+        if self.news:
+            return [self.news.pop()]
+        return [(0, pool.DONE, self.job.index)]
+
+    def kill(self, i):
+        pass
+
+    def close(self, i):
+        pass
+
+
+def test_a_worker_killed_while_it_is_built_is_built_again_and_its_job_runs():
+    fake = DiesWhileBuilding(deaths=1)
+    assert list(pool.drive(fake, [Misbehaves(0), Misbehaves(1)], 1, pool.Faults())) == [0, 1]
+    assert fake.starts == 2
+    with pytest.raises(pool.JobError, match="before it was built \\(2 times in a row\\)"):
+        list(pool.drive(DiesWhileBuilding(deaths=2), [Misbehaves(0)], 1, pool.Faults()))
+
+
+def test_a_worker_that_cannot_be_built_stops_the_run_with_its_reason():
+    spec = WorkerSpec(sim="pybullet", method="reference", engine={"bogus": 1})
+    with pytest.raises(pool.JobError, match="could not start: ValueError: unknown pybullet"):
+        list(executors.run("processes", spec, EPISODES[:2], workers=1))

@@ -21,7 +21,17 @@ from typing import Any
 
 from harness.kernel.registry import UnknownName
 from harness.runtime.jobs import Job
-from harness.runtime.pool import BROKEN, DIED, DONE, RAISED, READY, Faults, Pool, drive
+from harness.runtime.pool import (
+    BROKEN,
+    DIED,
+    DONE,
+    RAISED,
+    READY,
+    UNBUILT,
+    Faults,
+    Pool,
+    drive,
+)
 from harness.runtime.worker import Worker, WorkerSpec
 
 EXECUTORS = ("serial", "processes", "ray")
@@ -110,8 +120,8 @@ class ProcessPool(Pool):
                 except (EOFError, OSError):  # it died, perhaps while answering
                     pass
             if self.conns[i] in ready or self.procs[i].sentinel in ready:
-                # one that dies before it is built cannot run anything: stop, do not retry
-                out.append((i, DIED if self.ready[i] else BROKEN,
+                # one that dies before it is built has run nothing (drive builds it again)
+                out.append((i, DIED if self.ready[i] else UNBUILT,
                             _death(self.procs[i]) if self.ready[i] else
                             f"{_death(self.procs[i])} before it was built"))
         return out

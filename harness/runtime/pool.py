@@ -48,6 +48,11 @@ class JobError(RuntimeError):
 # the worker's death (reason), that the worker could not be built (text), or that it is
 # built and has begun its job (the job's time limit counts from then).
 DONE, RAISED, DIED, BROKEN, READY = "done", "raised", "died", "broken", "ready"
+# A worker killed while it was being built (SIGKILL, the OOM killer) has run nothing: it
+# is built again, and its job given to the new one, untried. Only a build that raises, or
+# a slot whose worker dies unbuilt this many times in a row, stops the run.
+UNBUILT = "unbuilt"
+UNBUILT_LIMIT = 2
 
 
 class Pool(ABC):
@@ -62,7 +67,7 @@ class Pool(ABC):
 
     @abstractmethod
     def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
-        """(worker, DONE | RAISED | DIED | BROKEN | READY, payload) for the busy workers
+        """(worker, DONE | RAISED | DIED | BROKEN | UNBUILT | READY, payload) for busy workers
         that have news, after at most `timeout` seconds ([] when none has)."""
 
     @abstractmethod
@@ -79,6 +84,7 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
     todo: deque[tuple[Job, int]] = deque((j, 0) for j in jobs)
     n = min(workers, len(todo))
     held: list[tuple[Job, int, float] | None] = [None] * n  # (job, tries, started)
+    unbuilt = [0] * n  # deaths before READY in a row, per slot
     started = []
     try:
         for i in range(n):
@@ -102,11 +108,20 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
             for i, kind, payload in news:
                 job, tries, _ = held[i]
                 if kind == READY:  # its build does not count against the job's time
-                    held[i] = (job, tries, time.monotonic())
+                    held[i], unbuilt[i] = (job, tries, time.monotonic()), 0
                     continue
                 held[i] = None
                 if kind == BROKEN:
                     raise JobError(f"a worker could not start: {payload}")
+                if kind == UNBUILT:
+                    unbuilt[i] += 1
+                    if unbuilt[i] >= UNBUILT_LIMIT:
+                        raise JobError(f"a worker could not start: {payload} "
+                                       f"({unbuilt[i]} times in a row)")
+                    pool.kill(i)
+                    pool.start(i)
+                    todo.appendleft((job, tries))  # it never started: not a try
+                    continue
                 if kind == RAISED:
                     raise JobError(f"{type(job).__name__} {job!r} raised in its worker: "
                                    f"{payload}")
