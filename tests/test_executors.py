@@ -58,6 +58,7 @@ class Misbehaves(Job):
     index: int
     how: str = ""
     once: str = ""
+    retries_when_lost = 0  # it records its loss (failed below), as an episode does
 
     def run(self, ctx):
         import os
@@ -226,3 +227,26 @@ def test_a_worker_that_cannot_be_built_stops_the_run_with_its_reason():
     spec = WorkerSpec(sim="pybullet", method="reference", engine={"bogus": 1})
     with pytest.raises(pool.JobError, match="could not start: ValueError: unknown pybullet"):
         list(executors.run("processes", spec, EPISODES[:2], workers=1))
+
+
+@dataclass(frozen=True)
+class Unrecorded(Job):
+    """A job with no record of its loss (as training is): dies on its first try."""
+
+    once: str
+
+    def run(self, ctx):
+        import os
+        import signal
+        from pathlib import Path
+
+        if not Path(self.once).exists():
+            Path(self.once).touch()
+            os.kill(os.getpid(), signal.SIGKILL)
+        return "trained"
+
+
+def test_a_job_without_a_record_of_its_loss_is_retried_once_by_default(tmp_path):
+    out = list(executors.run("processes", BARE, [Unrecorded(str(tmp_path / "died"))],
+                             workers=1))
+    assert out == ["trained"] and (tmp_path / "died").exists()

@@ -39,6 +39,11 @@ class Job(ABC):
     """One unit of work; its result goes back to the process that submitted it."""
 
     label: ClassVar[str] = "jobs"  # what a list of them is, for a progress line
+    # Tries on a fresh worker after a loss, whatever executor.retries says. A job whose
+    # loss has no record (training, branch collection) is a deterministic function of its
+    # inputs: one more try gives what the lost one would have, where the loss would stop
+    # the run. Jobs that record their loss (episodes) leave it to executor.retries.
+    retries_when_lost: ClassVar[int] = 1
 
     @abstractmethod
     def run(self, ctx: WorkerContext) -> Any: ...
@@ -66,6 +71,8 @@ class EpisodeJob(Job):
 
     def run(self, ctx: WorkerContext) -> EpisodeRecord:
         return self.episode(ctx)
+
+    retries_when_lost: ClassVar[int] = 0  # a lost episode is an error record
 
     def failed(self, reason: str) -> EpisodeRecord:
         return EpisodeRecord(self.task, self.index, self.seed, False, unsafe=False,

@@ -3,7 +3,8 @@ one at a time, results yielded as they finish, and what happens to a lost job.
 
 A worker that dies (a segfault, SIGKILL, the kernel's OOM killer) or a job that outlives
 `Faults.job_timeout_s` costs only that job: the worker is replaced, the job is run again
-`Faults.retries` times on a fresh one, and then it is recorded as lost through
+`Faults.retries` times on a fresh one (at least `Job.retries_when_lost`: once for a job
+whose loss has no record), and then it is recorded as lost through
 `Job.failed` (an episode becomes an `error` record; other jobs raise JobFailed). An
 exception raised inside a job is the job's own business (an episode records it) and
 propagates, with the worker's traceback, as JobError.
@@ -130,7 +131,7 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
                     continue
                 pool.kill(i)
                 pool.start(i)  # a fresh worker for what is left
-                if tries < faults.retries:
+                if tries < max(faults.retries, job.retries_when_lost):
                     todo.appendleft((job, tries + 1))
                 else:
                     yield job.failed(f"{payload}; tried {tries + 1} time(s)")
