@@ -40,6 +40,18 @@ def test_single_axis_euler_and_its_composition_are_bit_identical(axis):
         assert _same(sr.compose(sr.axis_quat(axis, float(a)), list(down.as_quat())), want)
 
 
+def test_from_matrix_is_bit_identical_including_ties_and_non_rotations():
+    mats = [Rotation.from_quat(q).as_matrix() for q in RNG.normal(size=(3000, 4))]
+    mats += [Rotation.from_euler("xyz", RNG.choice([0.0, np.pi / 2, np.pi, -np.pi / 2], 3))
+             .as_matrix() for _ in range(300)]  # equal diagonal entries: scipy's tie-break
+    mats += [np.eye(3), np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]),
+             np.eye(3) + 1e-6 * RNG.normal(size=(3, 3))]  # the last one: scipy's SVD path
+    for m in mats:
+        assert _same(sr.matrix_quat(m), Rotation.from_matrix(m).as_quat())
+    with pytest.raises(ValueError, match="Non-positive determinant"):
+        sr.matrix_quat(np.diag([1.0, 1.0, -1.0]))
+
+
 def test_a_zero_quaternion_is_refused_as_scipy_refuses_it():
     with pytest.raises(ValueError, match="zero norm"):
         sr.unit_quat([0.0, 0.0, 0.0, 0.0])

@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from adapters.robosuite.model import VIEW_CAMERA, SceneModel, compose_robot
 from adapters.robosuite.settings import RobosuiteSettings
+from harness.kernel import scipy_rotation as sr
 from harness.kernel.geometry import Pose
 from harness.kernel.robot import ARM_REST, pad_pose_from_ee
 from harness.kernel.scene import Scene
@@ -85,8 +86,8 @@ class RobosuiteAdapter(SimAdapter):
 
     def _site_pose(self) -> Pose:
         d = self.data
-        return Pose(d.site_xpos[self._site].copy(),
-                    Rotation.from_matrix(d.site_xmat[self._site].reshape(3, 3)).as_quat())
+        return Pose.from_arrays(d.site_xpos[self._site].copy(),
+                                np.array(sr.matrix_quat(d.site_xmat[self._site].reshape(3, 3))))
 
     def _jacobian(self) -> np.ndarray:
         jp, jr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
@@ -123,8 +124,9 @@ class RobosuiteAdapter(SimAdapter):
         # which shook held objects loose (a block slid 1.9 cm in a 5 cm lift at 8x the
         # grip it needs; with the ramp, 1 mm).
         ramp = max(1, int(self.engine.setpoint_ramp * self.substeps))
+        step = q_target - q_now
         for k in range(self.substeps):
-            d.ctrl[self._arm_act] = q_now + (q_target - q_now) * min(1.0, (k + 1) / ramp)
+            d.ctrl[self._arm_act] = q_now + step * min(1.0, (k + 1) / ramp)
             self._substep()
         # mj_step leaves poses, Jacobians and contacts as they were *before* its last
         # integration; recompute them so every reading (and the next command) is current.
@@ -147,8 +149,8 @@ class RobosuiteAdapter(SimAdapter):
         for name, bid in list(self._body_ids.items()) + [(k, v[0]) for k, v in
                                                          self._links.items()]:
             self._mj.mj_objectVelocity(self.model, d, self._mj.mjtObj.mjOBJ_BODY, bid, vel, 0)
-            pose = Pose(d.xpos[bid].copy(),
-                        Rotation.from_matrix(d.xmat[bid].reshape(3, 3)).as_quat())
+            pose = Pose.from_arrays(d.xpos[bid].copy(),
+                                    np.array(sr.matrix_quat(d.xmat[bid].reshape(3, 3))))
             bodies[name] = BodyState(pose, vel[3:].copy(), vel[:3].copy())
         joints = {k: float(d.qpos[adr]) for k, (_, adr) in self._links.items()}
         return SimState(self.step_count, robot, bodies, joints)

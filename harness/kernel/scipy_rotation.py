@@ -5,8 +5,8 @@ The task scripts were written with scipy.spatial.transform.Rotation, and their e
 scipy costs ~20 us a call in argument handling; the scripts make several per policy step
 and eight steps per chunk. These functions do the same operations in the same order as
 scipy's compiled backend (1.17: from_rotvec with its small-angle series, from_quat's
-normalisation, composition with a re-normalisation, single-axis from_euler), ~20x
-cheaper. tests/test_scipy_rotation.py compares them with scipy on random rotations, so an
+normalisation, composition with a re-normalisation, single-axis from_euler, from_matrix
+for a proper rotation matrix), ~20x cheaper. tests/test_scipy_rotation.py compares them with scipy on random rotations, so an
 upgrade of scipy that rounds differently fails there first.
 """
 
@@ -61,3 +61,30 @@ def compose(p: Quat, q: Quat) -> np.ndarray:
          p[3] * q[2] + q[3] * p[2] + c2,
          p[3] * q[3] - p[0] * q[0] - p[1] * q[1] - p[2] * q[2]]
     return np.array(unit_quat(r))
+
+
+def matrix_quat(m: np.ndarray) -> Quat:
+    """Rotation.from_matrix(m).as_quat() for a 3x3 matrix. A matrix that is not plainly a
+    rotation (scipy would orthogonalise it by SVD, or refuse it) goes to scipy itself."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(m, dtype=float).tolist()
+    det = (m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20)
+           + m02 * (m10 * m21 - m11 * m20))
+    rows = ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22))
+    off = max(abs(sum(a * b for a, b in zip(r, c)) - (1.0 if i == j else 0.0))
+              for i, r in enumerate(rows) for j, c in enumerate(rows))
+    if not (abs(det - 1.0) < 1e-6 and off < 1e-13):  # scipy's own path, whatever it does
+        from scipy.spatial.transform import Rotation
+
+        return Rotation.from_matrix(m).as_quat().tolist()
+    trace = m00 + m11 + m22
+    decision = [m00, m11, m22, trace]
+    choice = decision.index(max(decision))  # the first of equal ones, as scipy's argmax
+    if choice == 0:
+        q = [1 - trace + 2 * m00, m10 + m01, m20 + m02, m21 - m12]
+    elif choice == 1:
+        q = [m10 + m01, 1 - trace + 2 * m11, m21 + m12, m02 - m20]
+    elif choice == 2:
+        q = [m20 + m02, m21 + m12, 1 - trace + 2 * m22, m10 - m01]
+    else:
+        q = [m21 - m12, m02 - m20, m10 - m01, 1 + trace]
+    return unit_quat(q)
