@@ -6,8 +6,9 @@ scipy costs ~20 us a call in argument handling; the scripts make several per pol
 and eight steps per chunk. These functions do the same operations in the same order as
 scipy's compiled backend (1.17: from_rotvec with its small-angle series, from_quat's
 normalisation, composition with a re-normalisation, single-axis from_euler, from_matrix
-for a proper rotation matrix), ~20x cheaper. tests/test_scipy_rotation.py compares them with scipy on random rotations, so an
-upgrade of scipy that rounds differently fails there first.
+for a proper rotation matrix), ~20x cheaper. tests/test_scipy_rotation.py compares them
+with scipy on random rotations, so an upgrade of scipy that rounds differently fails
+there first.
 """
 
 from __future__ import annotations

@@ -399,6 +399,7 @@ class SimAdapter(ABC):
         pad_prev = self._prev_poses.get(f"pad:{pad}", pad_now)
         inv_now, inv_prev = pad_now.inv(), pad_prev.inv()
         out = []
+        obj_inv: dict[str, Pose] = {}  # per touching body: a pad has several contacts
         for rc in self._raw_contacts(pad):
             p_local = inv_now.apply(rc.point)
             n_local = inv_now.rotate(rc.normal_out_of_pad)
@@ -406,7 +407,9 @@ class SimAdapter(ABC):
             obj_now = self._body_pose_or_none(rc.body)
             obj_prev = self._prev_poses.get(rc.body)
             if obj_now is not None and obj_prev is not None:
-                material = obj_now.inv().apply(rc.point)  # the object's point now touching
+                if rc.body not in obj_inv:
+                    obj_inv[rc.body] = obj_now.inv()
+                material = obj_inv[rc.body].apply(rc.point)  # the object's point now touching
                 before = inv_prev.apply(obj_prev.apply(material))
                 motion = (p_local - before)[:2]
             tf = None
