@@ -54,6 +54,8 @@ class ManiSkillAdapter(SimAdapter):
                 "Mesa's lavapipe >= 24 with scripts/install-vulkan.sh") from exc
         self._urdf = maniskill_panda_urdf()
         self.scene = None
+        self.pm = None  # pinocchio model of the robot (stateless: every call passes q)
+        self._parsed: dict = {}  # the robot's parsed URDF, built into every new scene
         self._cameras: dict[tuple, Any] = {}
 
     # ------------------------------------------------------------------ build
@@ -66,9 +68,10 @@ class ManiSkillAdapter(SimAdapter):
         self.scene.add_directional_light([0.3, 0.5, -1.0], [0.8, 0.8, 0.8])
         self._cameras = {}
         build = SapienBuilder(self.scene, self.engine, self.config.pad_torsion_length)
-        self._built: Built = build.robot(self._urdf)
+        self._built: Built = build.robot(self._urdf, self._parsed)
         self.robot = self._built.robot
-        self.pm = self.robot.create_pinocchio_model()
+        if self.pm is None:  # the same robot every scene: its kinematic model once
+            self.pm = self.robot.create_pinocchio_model()
         self._grasp_index = self.robot.get_links().index(self._built.links["harness_grasp"])
         build.contents(self._built, scene)
         self._set_robot(ARM_REST, self.gripper_command)

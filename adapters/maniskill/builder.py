@@ -88,10 +88,19 @@ class SapienBuilder:
         self._sapien = sapien
         self.scene, self.engine, self.torsion_length = scene, engine, torsion_length
 
-    def robot(self, urdf: str) -> Built:
-        loader = self.scene.create_urdf_loader()
-        loader.fix_root_link = True
-        robot = loader.load(urdf)
+    def robot(self, urdf: str, parsed: dict) -> Built:
+        """The robot, built into this scene from the URDF (parsed once: `parsed` keeps the
+        articulation builder between scenes; parsing was half of a scene's build)."""
+        if "robot" not in parsed:
+            loader = self.scene.create_urdf_loader()
+            loader.fix_root_link = True
+            articulations, actors, cameras = loader.parse(urdf)
+            if len(articulations) != 1 or actors or cameras:
+                raise RuntimeError(f"{urdf}: expected one articulation and nothing else")
+            parsed["robot"] = articulations[0]
+        builder = parsed["robot"]
+        builder.set_scene(self.scene)
+        robot = builder.build()
         robot.set_root_pose(self._sapien.Pose())
         robot.set_solver_position_iterations(self.engine.solver_position_iterations)
         robot.set_solver_velocity_iterations(self.engine.solver_velocity_iterations)
