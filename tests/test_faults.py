@@ -65,11 +65,15 @@ def test_a_killed_worker_costs_at_most_its_episode(uninterrupted, retries):
     name = f"killed_{retries}"
     proc = start(out, name, f"executor.retries={retries}")
     kill_a_worker_once_episodes_run(proc, out / name / "journal.jsonl")
-    assert proc.wait(300) == 0, proc.stderr.read()
+    code, stderr = proc.wait(300), proc.stderr.read()
+    assert code == 0, stderr
     got = records(out, name)
     assert sorted(got) == sorted(whole)  # no episode lost or duplicated
     errors = [k for k, r in got.items() if r["stop_reason"] == "error"]
-    if retries:  # run again on a fresh worker: the very run
+    # A worker still being built (episodes are fast: one worker can journal two before the
+    # other is up) has run nothing: it is built again and the run says so.
+    rebuilt = "before it was built; building it again" in stderr
+    if retries or rebuilt:  # run again on a fresh worker, or never started: the very run
         assert got == whole
     else:
         assert len(errors) == 1, got  # the killed worker's episode, and no other

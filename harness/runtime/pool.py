@@ -12,6 +12,7 @@ propagates, with the worker's traceback, as JobError.
 
 from __future__ import annotations
 
+import sys
 import time
 from abc import ABC, abstractmethod
 from collections import deque
@@ -119,6 +120,8 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
                     if unbuilt[i] >= UNBUILT_LIMIT:
                         raise JobError(f"a worker could not start: {payload} "
                                        f"({unbuilt[i]} times in a row)")
+                    print(f"worker {i}: {payload}; building it again", file=sys.stderr,
+                          flush=True)
                     pool.kill(i)
                     pool.start(i)
                     todo.appendleft((job, tries))  # it never started: not a try
