@@ -109,14 +109,16 @@ def test_a_hung_job_is_stopped_by_its_time_limit():
     assert time.monotonic() - t0 < 60
 
 
-class SlowToBuild(pool.Pool):
-    """A pool whose one worker takes 0.3 s to be built, then answers at once."""
+class ScriptedPool(pool.Pool):
+    """A one-worker pool without processes: each start reports `on_start(n)` (n: how many
+    starts so far), after `build_s` seconds; a given job then answers at once."""
 
-    def __init__(self):
-        self.news = []
+    def __init__(self, on_start, build_s=0.0):
+        self.on_start, self.build_s, self.starts, self.news = on_start, build_s, 0, []
 
     def start(self, i):
-        self.news = [(0, pool.READY, None)]
+        self.starts += 1
+        self.news = [self.on_start(self.starts)]
 
     def give(self, i, job):
         self.job = job
@@ -124,8 +126,8 @@ class SlowToBuild(pool.Pool):
     def wait(self, busy, timeout):
         import time
 
-        if self.news:  # the build: longer than the job's limit
-            time.sleep(0.3)
+        if self.news:  # the build
+            time.sleep(self.build_s)
             return [self.news.pop()]
         return [(0, pool.DONE, self.job.index)]
 
@@ -137,7 +139,8 @@ class SlowToBuild(pool.Pool):
 
 
 def test_a_time_limit_counts_from_when_the_worker_is_built():
-    out = list(pool.drive(SlowToBuild(), [Misbehaves(0), Misbehaves(1)], 1,
+    slow = ScriptedPool(lambda n: (0, pool.READY, None), build_s=0.3)  # > the job's limit
+    out = list(pool.drive(slow, [Misbehaves(0), Misbehaves(1)], 1,
                           pool.Faults(job_timeout_s=0.2)))
     assert out == [0, 1]
 
@@ -187,40 +190,18 @@ def test_a_killed_ray_actor_costs_only_its_job():
 
 
 
-class DiesWhileBuilding(pool.Pool):
-    """A pool whose worker is killed while it is being built the first `deaths` times it
-    is started, then builds and answers at once."""
-
-    def __init__(self, deaths):
-        self.deaths, self.starts, self.news = deaths, 0, []
-
-    def start(self, i):
-        self.starts += 1
-        built = self.starts > self.deaths
-        self.news = [(0, pool.READY if built else pool.UNBUILT,
-                      None if built else "worker died (signal SIGKILL) before it was built")]
-
-    def give(self, i, job):
-        self.job = job
-
-    def wait(self, busy, timeout):
-        if self.news:
-            return [self.news.pop()]
-        return [(0, pool.DONE, self.job.index)]
-
-    def kill(self, i):
-        pass
-
-    def close(self, i):
-        pass
+def dies_while_building(deaths):
+    """A pool whose worker is killed while it is being built its first `deaths` starts."""
+    return ScriptedPool(lambda n: (0, pool.READY, None) if n > deaths else
+                        (0, pool.UNBUILT, "worker died (signal SIGKILL) before it was built"))
 
 
 def test_a_worker_killed_while_it_is_built_is_built_again_and_its_job_runs():
-    fake = DiesWhileBuilding(deaths=1)
+    fake = dies_while_building(1)
     assert list(pool.drive(fake, [Misbehaves(0), Misbehaves(1)], 1, pool.Faults())) == [0, 1]
     assert fake.starts == 2
     with pytest.raises(pool.JobError, match="before it was built \\(2 times in a row\\)"):
-        list(pool.drive(DiesWhileBuilding(deaths=2), [Misbehaves(0)], 1, pool.Faults()))
+        list(pool.drive(dies_while_building(2), [Misbehaves(0)], 1, pool.Faults()))
 
 
 def test_a_worker_that_cannot_be_built_stops_the_run_with_its_reason():
