@@ -205,7 +205,8 @@ class SimAdapter(ABC):
     @abstractmethod
     def _actuate(self, q_now: np.ndarray, q_target: np.ndarray) -> None:
         """Set the arm's joint targets and step physics for one control period, running
-        the gripper servo (config.gripper) on every substep with self.gripper_command."""
+        the gripper servo (config.gripper) on every substep with self.gripper_command.
+        Each substep goes through self._substep(), which times it for the benchmarks."""
 
     @abstractmethod
     def _physics_step(self) -> None:
