@@ -20,13 +20,12 @@ import json
 import sys
 from pathlib import Path
 
+from benchmarks.run import SEED
 from benchmarks.vitar_model import trained_tasks, vitar_spec
 from harness.kernel.catalog import SIMS
 from harness.runtime.jobs import EpisodeJob
 from harness.runtime.worker import Worker, WorkerSpec
 from harness.tasks import TASKS
-
-SEED = 1_000_000  # the benchmarks' seeds (benchmarks/run.py): in no protocol's cohort
 
 
 def records(spec: WorkerSpec, tasks: list[str], episodes: int) -> list[dict]:

@@ -48,6 +48,8 @@ from harness.runtime.worker import Worker, WorkerSpec
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 
+SEED = 1_000_000  # the benchmarks' episode seeds: in no protocol's cohort
+
 # The issue's targets (issue 14): (measure, comparison, bound).
 TARGETS = {
     "harness_vs_adapter": (">=", 0.85),
@@ -67,7 +69,7 @@ def harness_rates(sim, task_name: str, episodes: int) -> tuple[float, float]:
     with sim.timed() as clock:
         t0 = time.perf_counter()
         for i in range(episodes):
-            run_episode(sim, task, FrozenReference(), ScriptedReference(), 1_000_000 + i)
+            run_episode(sim, task, FrozenReference(), ScriptedReference(), SEED + i)
         wall = time.perf_counter() - t0
     return clock.steps / wall, clock.steps / clock.step_seconds
 
@@ -77,7 +79,7 @@ def episodes_per_second(workers: int, episodes: int, repeats: int = 3) -> float:
     20% between runs; the best is the least disturbed): from the moment every worker has
     returned its first episode (each has built its simulator) to the last episode."""
     spec = WorkerSpec(sim="pybullet", method="reference")
-    jobs = [EpisodeJob(t, i, 1_000_000 + i) for i in range(episodes // 2)
+    jobs = [EpisodeJob(t, i, SEED + i) for i in range(episodes // 2)
             for t in ("lift_can", "insert_tube")]
     best = 0.0
     for _ in range(repeats):

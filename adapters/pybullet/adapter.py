@@ -80,7 +80,6 @@ class PyBulletAdapter(SimAdapter):
         # bodies get the ids (and so the contact-pair order) a fresh engine would give.
         for bid in sorted(set(self._built.bodies.values()), reverse=True):
             pb.removeBody(bid, physicsClientId=c)
-        self._built = Built(self.robot)
 
     # ------------------------------------------------------------------ robot
     def _set_robot(self, arm_q: np.ndarray, opening: float) -> None:

@@ -27,6 +27,12 @@ from harness.kernel.sim import AdapterConfig, Kinematics, PadSensor, RawContact,
 from harness.kernel.types import BodyState, RobotState, SimState
 
 
+def _frame_pose(pos: np.ndarray, xmat: np.ndarray) -> Pose:
+    """A MuJoCo frame (position, row-major 3x3 matrix) as a Pose, its quaternion exactly
+    scipy's from_matrix (scipy_rotation, without scipy's per-call cost)."""
+    return Pose.from_arrays(pos.copy(), np.array(sr.matrix_quat(xmat.reshape(3, 3))))
+
+
 class RobosuiteAdapter(SimAdapter):
     name = "robosuite"
     settings = RobosuiteSettings
@@ -86,8 +92,7 @@ class RobosuiteAdapter(SimAdapter):
 
     def _site_pose(self) -> Pose:
         d = self.data
-        return Pose.from_arrays(d.site_xpos[self._site].copy(),
-                                np.array(sr.matrix_quat(d.site_xmat[self._site].reshape(3, 3))))
+        return _frame_pose(d.site_xpos[self._site], d.site_xmat[self._site])
 
     def _jacobian(self) -> np.ndarray:
         jp, jr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
@@ -149,8 +154,7 @@ class RobosuiteAdapter(SimAdapter):
         for name, bid in list(self._body_ids.items()) + [(k, v[0]) for k, v in
                                                          self._links.items()]:
             self._mj.mj_objectVelocity(self.model, d, self._mj.mjtObj.mjOBJ_BODY, bid, vel, 0)
-            pose = Pose.from_arrays(d.xpos[bid].copy(),
-                                    np.array(sr.matrix_quat(d.xmat[bid].reshape(3, 3))))
+            pose = _frame_pose(d.xpos[bid], d.xmat[bid])
             bodies[name] = BodyState(pose, vel[3:].copy(), vel[:3].copy())
         joints = {k: float(d.qpos[adr]) for k, (_, adr) in self._links.items()}
         return SimState(self.step_count, robot, bodies, joints)
