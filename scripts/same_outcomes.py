@@ -2,12 +2,13 @@
 
     python scripts/same_outcomes.py BEFORE_DIR AFTER_DIR [--ignore-progress TASK ...]
 
-Each directory holds run folders (as `harness run output_dir=DIR` makes them). Runs are
-paired by folder name; within a pair, episodes by (task, seed). An episode's outcome is its
-success, stop reason, step count, unsafe flag, clipped actions, press and slip maxima and
-progress; progress can be left out for named tasks (a deliberate change to a progress
-measure). Prints a table per run pair and exits 1 if anything differs: the check that a
-refactor changed nothing.
+Each directory holds run folders (as `harness run output_dir=DIR` or `python -m
+benchmarks.identity DIR` makes them). Runs are paired by folder name; within a pair,
+episodes by (task, seed). An episode's outcome is its success, stop reason, step count,
+unsafe flag, clipped actions, press and slip maxima, progress, error and extras (floats
+compared exactly); progress can be left out for named tasks (a deliberate change to a
+progress measure). Prints a table per run pair and exits 1 if anything differs: the check
+that a refactor changed nothing.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import sys
 from pathlib import Path
 
 FIELDS = ("success", "stop_reason", "steps", "unsafe", "clipped_actions", "max_press_mm",
-          "max_slip_m", "progress")
+          "max_slip_m", "progress", "error", "extras")
 
 
 def outcomes(run_dir: Path) -> dict[tuple[str, int], dict]:
@@ -38,7 +39,7 @@ def compare(before: Path, after: Path, loose: set[str]) -> tuple[int, list[str]]
     for task in tasks:
         keys = [k for k in a if k[0] == task]
         fields = [f for f in FIELDS if not (f == "progress" and task in loose)]
-        bad = [k for k in keys if any(a[k][f] != b[k][f] for f in fields)]
+        bad = [k for k in keys if any(a[k].get(f) != b[k].get(f) for f in fields)]
         moved = [abs(a[k]["progress"] - b[k]["progress"]) for k in keys]
         diffs += len(bad)
         succ = (sum(a[k]["success"] for k in keys), sum(b[k]["success"] for k in keys))
