@@ -21,12 +21,12 @@ import json
 import time
 from pathlib import Path
 
-from harness.commands.config import compose
-from harness.commands.plan import plan_run
-from harness.commands.publish import publish
-from harness.commands.run import run
-from results.paper import PAPER_ROWS, PHYSICAL_MEANS
-from results.tables import format_methods_table
+from analysis.paper import PAPER_ROWS, PHYSICAL_MEANS
+from analysis.tables import format_methods_table
+from harness.commandline.compose import compose
+from harness.commandline.publish import publish
+from harness.pipeline.phases import run
+from harness.pipeline.plan import plan_run
 
 BASELINES = ("method=act", "method=act method.tactile=true", "method=tactile_vla",
              "method=ppo_option", "method=sac_residual")

@@ -20,9 +20,9 @@ from pathlib import Path
 from benchmarks.run import SEED
 from benchmarks.vitar_model import trained_tasks, vitar_spec
 from harness.kernel.catalog import SIMS
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.journal import Journal
-from harness.runtime.worker import Worker, WorkerSpec
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import Worker, WorkerSpec
+from harness.runtime.records.journal import Journal
 from harness.tasks import TASKS
 
 

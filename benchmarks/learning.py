@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from harness.commands.publish import publish
+from harness.commandline.publish import publish
 from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.method import TrainContext
-from harness.runtime.protocol import train_seed
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.execution import executors
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import WorkerSpec
 
 HELD_OUT = 7000  # training seeds from here on are used by no method's training
 UNTRAINED = {"act": {"steps": 0}, "tactile_vla": {"steps": 0}}

@@ -21,9 +21,9 @@ import time
 from pathlib import Path
 
 from benchmarks.vitar_model import vitar_spec
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.protocol import eval_seed
-from harness.runtime.worker import Worker, WorkerSpec
+from harness.runtime.episode.protocol import eval_seed
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import Worker, WorkerSpec
 
 ENGINE_STEP = {"pybullet": "stepSimulation", "robosuite": "mj_step", "maniskill": "step"}
 

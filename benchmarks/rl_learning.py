@@ -32,21 +32,20 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from harness.commands.config import compose
-from harness.commands.plan import Plan, plan_run
-from harness.commands.publish import publish
-from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.bases import BASES
-from harness.runtime.method import TrainContext
-from harness.runtime.protocol import train_seed
-from harness.runtime.rollout import RolloutConfig, run_episode
-from harness.runtime.simulator import make_sim
+from analysis.stats import matched_start, paired_difference, summarise
+from harness.commandline.compose import compose
+from harness.commandline.publish import publish
+from harness.kernel.catalog import BASES, METHODS
+from harness.pipeline.plan import Plan, plan_run
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.episode.rollout import RolloutConfig, run_episode
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 from methods.rl.method import START_OFFSET
 from methods.rl.training import EPISODE_WINDOW
-from results.stats import matched_start, paired_difference, summarise
 
 HELD_OUT = 90_000  # held-out training starts: train_seed(seed, HELD_OUT + i)
 LOSS = {"ppo_option": "train/value_loss", "sac_residual": "train/critic_loss"}

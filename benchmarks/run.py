@@ -34,17 +34,17 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from benchmarks.vitar_model import train_smoke_vitar, trained_tasks, vitar_spec
+from harness.bases.scripted import ScriptedReference
 from harness.checks.adapter import held_block_rates
 from harness.checks.tactile import tactile_cost_ms
-from harness.commands.publish import publish
+from harness.commandline.publish import publish
 from harness.kernel.catalog import SIMS
-from harness.runtime import executors
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.protocol import eval_seed
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
-from harness.runtime.worker import Worker, WorkerSpec
+from harness.runtime.episode.protocol import eval_seed
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import Worker, WorkerSpec
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 
@@ -160,7 +160,7 @@ def main() -> None:
     ap.add_argument("--json", help="also write the figures to this file")
     ap.add_argument("--publish", help="also write them as a stamped Markdown table here")
     args = ap.parse_args()
-    threadpool_limits(1)  # as in every harness worker (see harness/runtime/worker.py)
+    threadpool_limits(1)  # as in every harness worker (see harness/runtime/execution/worker.py)
 
     out: dict[str, float] = {}
     for name in args.sims:

@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.execution.worker import WorkerSpec
 
 SMOKE_TASKS = ("lift_can", "insert_tube")
 

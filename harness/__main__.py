@@ -2,6 +2,6 @@
 
 import sys
 
-from harness.commands.cli import main
+from harness.cli import main
 
 sys.exit(main())

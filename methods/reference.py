@@ -7,7 +7,7 @@ import numpy as np
 
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import Observation
-from harness.runtime.method import Method
+from harness.runtime.episode.method_api import Method
 
 
 class FrozenReference(Method):

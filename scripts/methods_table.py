@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from benchmarks.baselines import methods_page
-from harness.commands.publish import publish
+from harness.commandline.publish import publish
 
 
 def main() -> None:

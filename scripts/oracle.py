@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.commands.config import compose
-from harness.commands.plan import plan_run
+from harness.commandline.compose import compose
 from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.method import TrainContext
-from harness.runtime.rollout import RolloutConfig
+from harness.pipeline.plan import plan_run
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.rollout import RolloutConfig
+from harness.runtime.execution import executors
 from methods.vitar import diagnostics
 from methods.vitar.dictionary import safety_bounds
 from methods.vitar.method import ViTaR

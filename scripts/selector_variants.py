@@ -18,10 +18,10 @@ import sys
 import numpy as np
 from oracle import training_context
 
-from harness.commands.ablations import ABLATIONS
-from harness.commands.config import compose
-from harness.commands.plan import plan_run
+from harness.commandline.compose import compose
 from harness.kernel.catalog import METHODS
+from harness.pipeline.plan import plan_run
+from methods.vitar.commands.ablations import ABLATIONS
 from methods.vitar.method import branch_diagnostics
 from methods.vitar.policy import fit_policy
 

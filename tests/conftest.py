@@ -7,9 +7,9 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from harness.kernel.catalog import SIMS
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.simulator import make_sim
 
-# One BLAS thread, as in every worker (harness.runtime.worker): the last bits of a linear
+# One BLAS thread, as in every worker (harness.runtime.execution.worker): the last bits of a linear
 # solve depend on the thread count, and a marginal contact can turn on them, so a test that
 # builds its own simulator must see the numbers a run's workers see.
 threadpool_limits(1)

@@ -1,10 +1,10 @@
 """The speed benchmark's measures count what they say (benchmarks/run.py)."""
 
 from benchmarks.run import TARGETS, harness_rates, targets_table
+from harness.bases.scripted import ScriptedReference
 from harness.checks.adapter import held_block_rates
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 

@@ -54,7 +54,9 @@ def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, 
 
 def test_unknown_command_lists_commands(tmp_path):
     res = harness("fly", cwd=tmp_path)
-    assert res.returncode == 2 and "valid: run, list" in res.stderr
+    assert res.returncode == 2 and "unknown command 'fly'; valid: ablations, compare, config, " \
+        "gallery, list, merge, multiscale, nightly, parity, report, run, serve-base, " \
+        "stability, sync, tactile, trials, ui" in res.stderr
 
 
 @pytest.mark.slow
@@ -73,7 +75,7 @@ def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     assert "lift_can: " in res.stdout and " successes, " in res.stdout
     assert "build time" not in res.stdout + res.stderr and "\r" not in res.stderr
     summary = json.loads(summary_path.read_text())
-    from harness.runtime.protocol import load_suite
+    from harness.runtime.episode.protocol import load_suite
 
     assert set(summary["tasks"]) == set(load_suite("univtac").tasks)
     for stats in summary["tasks"].values():
@@ -152,7 +154,7 @@ def test_config_prints_every_default_from_its_one_source(tmp_path):
     import yaml
 
     from adapters.robosuite.settings import RobosuiteSettings
-    from methods.vitar.config import ViTaRConfig
+    from methods.vitar.settings import ViTaRConfig
 
     res = harness("config", "method=vitar", "sim=robosuite", "suite=physical", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
@@ -371,7 +373,7 @@ def test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked(tm
 ])
 def test_protocol_commands_refuse_bad_values_and_write_nothing(tmp_path, capsys, args, needle,
                                                                store):
-    from harness.commands.cli import main
+    from harness.cli import main
 
     out = tmp_path / "out"
     if store:  # an existing, empty store

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
+from analysis.paired_comparison import compare_records, newcombe_paired_interval
 from harness.kernel.types import EpisodeRecord
-from results.compare import compare_records, newcombe_paired_interval
 from tests.test_cli import harness
 
 
@@ -86,7 +86,7 @@ def test_runs_without_shared_seeds_or_tasks_are_an_error_naming_them():
 
 
 def test_a_scaled_perception_error_is_the_same_stream_scaled():
-    from harness.runtime.bases import ScriptedSettings, _ScaledNormal
+    from harness.bases.scripted import ScriptedSettings, _ScaledNormal
 
     plain = np.random.default_rng(3).normal(0.0, 0.5, size=4)
     scaled = _ScaledNormal(np.random.default_rng(3), 2.0).normal(0.0, 0.5, size=4)

@@ -1,5 +1,5 @@
-"""Demonstrations (harness/runtime/demos.py) and the object estimate they record: the expert's
-own episodes, in robomimic's layout, cached, and nothing a camera could not see."""
+"""Demonstrations (harness/runtime/records/demos.py) and the object estimate they record: the
+expert's own episodes, in robomimic's layout, cached, and nothing a camera could not see."""
 
 from __future__ import annotations
 
@@ -7,16 +7,16 @@ import h5py
 import numpy as np
 import pytest
 
+from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.demos import collect_demos, load_demos
-from harness.runtime.method import TrainContext
-from harness.runtime.perception import object_estimate
-from harness.runtime.protocol import train_seed
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.perception import object_estimate
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
+from harness.runtime.execution.worker import WorkerSpec
+from harness.runtime.records.demos import collect_demos, load_demos
 from harness.tasks import TASKS
 
 TASK = "lift_can"

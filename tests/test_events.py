@@ -1,4 +1,4 @@
-"""Contact events (harness.runtime.events): which change of m fires which event, and the
+"""Contact events (harness.runtime.episode.events): which change of m fires which event, and the
 refractory period; the same detector decides collection's points and deployment's."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.runtime.events import ACTIVE, DX, LOAD, ContactEvents, EventConfig
+from harness.runtime.episode.events import ACTIVE, DX, LOAD, ContactEvents, EventConfig
 from harness.tactile.descriptors import M_NAMES
 
 
@@ -81,10 +81,10 @@ def test_an_unknown_decision_kind_is_refused_with_the_valid_ones():
 def test_deployment_decides_exactly_at_the_collection_decision_points():
     """ViTaR asked at every step of an episode consults its models only at the contact
     events branch collection draws its decision points from (the same base run)."""
-    from harness.runtime.bases import ScriptedReference
-    from harness.runtime.branches import GroupSpec, decision_points
-    from harness.runtime.rollout import RolloutConfig, run_episode
-    from harness.runtime.simulator import make_sim
+    from harness.bases.scripted import ScriptedReference
+    from harness.runtime.episode.branches import GroupSpec, decision_points
+    from harness.runtime.episode.rollout import RolloutConfig, run_episode
+    from harness.runtime.episode.simulator import make_sim
     from harness.tasks import TASKS
     from methods.vitar.dictionary import safety_bounds
     from methods.vitar.method import ViTaR

@@ -4,9 +4,9 @@ from dataclasses import dataclass
 
 import pytest
 
-from harness.runtime import executors, pool
-from harness.runtime.jobs import EpisodeJob, Job
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.execution import executors, pool
+from harness.runtime.execution.jobs import EpisodeJob, Job
+from harness.runtime.execution.worker import WorkerSpec
 
 SPEC = WorkerSpec(sim="pybullet", method="reference")
 EPISODES = [EpisodeJob(t, i, 1_000_000 + i) for t in ("lift_can", "insert_tube")

@@ -5,14 +5,17 @@ What runs after validation is replaced by a stand-in (for `run`: the plan, as th
 run makes it first), so the test throws thousands of lists at the validation in seconds;
 the commands' own tests run them for real."""
 
+import dataclasses
 import importlib
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harness.commands import cli
-from harness.commands.plan import name_variant, plan_run
+from harness import cli
+from harness.commandline.discovery import command_modules
+from harness.pipeline.phases import Run
+from harness.pipeline.plan import name_variant, plan_run
 
 KEYS = ["tasks", "episodes", "seed", "method", "sim", "suite", "realism", "base", "protocol",
         "videos", "variant", "executor", "executor.workers", "executor.retries",
@@ -37,18 +40,19 @@ SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
-def _stand_in_run(cfg):
-    plan_run(cfg)
-    name_variant(cfg)
+def _stand_in_run(run):
+    plan_run(run.cfg)
+    name_variant(run.cfg)
 
 
 @pytest.fixture
 def validated_only(monkeypatch):
     """Everything after validation is a stand-in."""
-    monkeypatch.setattr("harness.commands.run.run", _stand_in_run)
+    monkeypatch.setattr(Run, "execute", _stand_in_run)
     for name in ("trials", "parity"):
-        monkeypatch.setattr(importlib.import_module(cli.REPORTS[name]), "RUN",
-                            lambda cfg: 0)
+        module = importlib.import_module(command_modules()[name])
+        monkeypatch.setattr(module, "COMMAND",
+                            dataclasses.replace(module.COMMAND, run=lambda cfg: 0))
 
 
 @pytest.mark.parametrize("command", ["run", "trials", "parity"])

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from harness.runtime.method import EpisodeInfo
-from methods.imitation.config import ACTConfig, TactileVLAConfig
+from harness.runtime.episode.method_api import EpisodeInfo
 from methods.imitation.features import action_chunks, tokens
 from methods.imitation.method import ACT
+from methods.imitation.settings import ACTConfig, TactileVLAConfig
 from methods.imitation.train import train
 
 

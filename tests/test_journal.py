@@ -3,7 +3,7 @@ import json
 import pytest
 
 from harness.kernel.types import EpisodeRecord
-from harness.runtime.journal import Journal
+from harness.runtime.records.journal import Journal
 
 
 def _rec(task, i):

@@ -1,5 +1,5 @@
 """The layers' import contracts (pyproject.toml, [tool.importlinter]) hold, and would catch
-an upward import: a copy of the tree with one planted in the kernel fails them."""
+an upward import: a copy of the tree with one planted fails them, naming it."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("harness", "adapters", "methods", "results", "suites", "benchmarks")
+PACKAGES = ("harness", "adapters", "methods", "analysis", "suites", "benchmarks")
 
 
 def lint_imports(root: Path) -> subprocess.CompletedProcess:
@@ -24,13 +26,45 @@ def test_the_contracts_hold():
     assert "0 broken" in res.stdout
 
 
-def test_an_upward_import_breaks_them(tmp_path):
+@pytest.fixture(scope="module")
+def tree_copy(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("tree")
     for name in PACKAGES:
-        shutil.copytree(ROOT / name, tmp_path / name,
+        shutil.copytree(ROOT / name, root / name,
                         ignore=shutil.ignore_patterns("__pycache__", "*.png"))
-    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
-    types = tmp_path / "harness" / "kernel" / "types.py"
-    types.write_text(types.read_text() + "\nfrom harness.runtime import rollout  # noqa\n")
-    res = lint_imports(tmp_path)
+    shutil.copy(ROOT / "pyproject.toml", root / "pyproject.toml")
+    return root
+
+
+# (module planted in, what it imports, the broken chain lint-imports must name)
+PLANTED = [
+    ("harness/kernel/types.py", "harness.runtime.episode", "rollout",
+     "harness.kernel.types -> harness.runtime.episode.rollout"),
+    # between the runtime's rooms: the episode may not know where it runs or what is kept
+    ("harness/runtime/episode/rollout.py", "harness.runtime.records", "journal",
+     "harness.runtime.episode.rollout -> harness.runtime.records.journal"),
+    ("harness/runtime/execution/pool.py", "harness.runtime.records", "tracking",
+     "harness.runtime.execution.pool -> harness.runtime.records.tracking"),
+    # the runtime may not name a base, and the pipeline no method
+    ("harness/runtime/execution/worker.py", "harness.bases", "scripted",
+     "harness.runtime.execution.worker -> harness.bases.scripted"),
+    ("harness/pipeline/phases.py", "methods.vitar", "method",
+     "harness.pipeline.phases -> methods.vitar.method"),
+    # a command is found by name: one command may not import another
+    ("harness/commands/nightly.py", "harness.commands", "compare",
+     "harness.commands.nightly -> harness.commands.compare"),
+]
+
+
+@pytest.mark.parametrize("module,package,name,chain", PLANTED,
+                         ids=[p[0].removesuffix(".py") for p in PLANTED])
+def test_an_upward_import_breaks_them(tree_copy, module, package, name, chain):
+    path = tree_copy / module
+    original = path.read_text()
+    path.write_text(original + f"\nfrom {package} import {name}  # noqa\n")
+    try:
+        res = lint_imports(tree_copy)
+    finally:
+        path.write_text(original)
     assert res.returncode != 0
-    assert "harness.kernel.types -> harness.runtime.rollout" in res.stdout, res.stdout
+    assert chain in res.stdout, res.stdout

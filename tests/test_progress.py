@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from harness.runtime.progress import Progress, job_label, tracked
+from harness.runtime.records.progress import Progress, job_label, tracked
 
 
 class Terminal(io.StringIO):
@@ -50,6 +50,6 @@ def test_tracked_passes_items_through_and_labels_jobs_by_kind():
     assert list(tracked(iter(range(3)), "training", 3, "jobs", echo=lines.append)) == [0, 1, 2]
     assert lines[-1].startswith("training: 3/3 jobs (100%)")
 
-    from harness.runtime.jobs import EpisodeJob
+    from harness.runtime.execution.jobs import EpisodeJob
 
     assert job_label([EpisodeJob("lift_can", 0, 1), EpisodeJob("lift_can", 1, 2)]) == "episodes"

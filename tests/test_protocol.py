@@ -1,7 +1,13 @@
 import pytest
 
 from harness.kernel.registry import UnknownName
-from harness.runtime.protocol import COHORT_SIZE, EVAL_SEED_BASE, eval_seed, load_suite, train_seed
+from harness.runtime.episode.protocol import (
+    COHORT_SIZE,
+    EVAL_SEED_BASE,
+    eval_seed,
+    load_suite,
+    train_seed,
+)
 
 
 def test_evaluation_and_training_seeds_are_disjoint():

@@ -1,12 +1,12 @@
-"""The stability and multiscale protocols' figures (results/stability.py,
-results/multiscale.py), by hand."""
+"""The stability and multiscale protocols' figures (analysis/stability_figures.py,
+analysis/multiscale_figures.py), by hand."""
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from results.multiscale import multiscale, project
-from results.stability import stability
+from analysis.multiscale_figures import multiscale, project
+from analysis.stability_figures import stability
 
 
 def group(q, delta=0.05, identical=False):

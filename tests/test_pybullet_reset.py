@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from adapters.pybullet import adapter as pybullet_adapter
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
+from harness.bases.scripted import ScriptedReference
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 

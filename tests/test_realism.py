@@ -10,8 +10,8 @@ from harness.kernel.geometry import Pose
 from harness.kernel.realism import RealismProfile
 from harness.kernel.registry import UnknownName
 from harness.kernel.types import GRIPPER_MAX
-from harness.runtime.protocol import load_realism, realism_names
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.protocol import load_realism, realism_names
+from harness.runtime.episode.simulator import make_sim
 from harness.tactile.sensor import reference_image
 
 

@@ -20,15 +20,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.runtime.bases import BASES, ScriptedReference
-from harness.runtime.branches import GroupSpec, collect_group
-from harness.runtime.method import Method
-from harness.runtime.protocol import load_realism
-from harness.runtime.remote import HttpJson, RemoteBase, RemoteSettings
-from harness.runtime.remote_protocol import decode_observation, decode_png
-from harness.runtime.remote_server import RequestError, ScriptedBaseService
-from harness.runtime.rollout import RolloutConfig, observe, run_episode, start_episode
-from harness.runtime.simulator import make_sim
+from harness.bases.remote.client import HttpJson, RemoteBase, RemoteSettings
+from harness.bases.remote.server import RequestError, ScriptedBaseService
+from harness.bases.remote.wire import decode_observation, decode_png
+from harness.bases.scripted import ScriptedReference
+from harness.kernel.catalog import BASES
+from harness.runtime.episode.branches import GroupSpec, collect_group
+from harness.runtime.episode.method_api import Method
+from harness.runtime.episode.protocol import load_realism
+from harness.runtime.episode.rollout import RolloutConfig, observe, run_episode, start_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 
@@ -326,7 +327,7 @@ def test_remote_is_registered_with_its_settings_and_connects_to_nothing_when_bui
 
 
 def test_serve_base_refuses_bad_values_before_serving(capsys):
-    from harness.commands.cli import main
+    from harness.cli import main
 
     assert main(["serve-base", "realism=mars"]) == 2
     assert "unknown realism 'mars'; valid: suite, nominal, physical" in capsys.readouterr().err

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from results.report import cell, held_out, main_table, pooled_matched, rl_table
+from analysis.paper_tables import cell, held_out, main_table, pooled_matched, rl_table
 
 
 def summary(name: str, **extra) -> dict:

@@ -11,17 +11,16 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.method import TrainContext
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
+from harness.runtime.execution.worker import WorkerSpec
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
-from methods.rl.config import PPOOptionConfig, SACResidualConfig, budget_rule
 from methods.rl.env import DecisionEnv, reward_of
 from methods.rl.interface import (
     DecisionSchedule,
@@ -29,8 +28,9 @@ from methods.rl.interface import (
     ResidualActions,
     residual_limit,
 )
-from methods.vitar.config import ViTaRConfig
+from methods.rl.settings import PPOOptionConfig, SACResidualConfig, budget_rule
 from methods.vitar.dictionary import safety_bounds
+from methods.vitar.settings import ViTaRConfig
 
 TASK = "lift_can"
 VITAR = ViTaRConfig()

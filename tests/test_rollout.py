@@ -4,11 +4,12 @@ and what a method may see."""
 import numpy as np
 import pytest
 
-from harness.runtime.bases import BasePolicy, ScriptedReference
-from harness.runtime.expert import ScriptedExpert
-from harness.runtime.method import Method
-from harness.runtime.rollout import RolloutConfig, clip_action, run_episode
-from harness.runtime.simulator import make_sim
+from harness.bases.scripted import ScriptedReference
+from harness.runtime.episode.base_api import BasePolicy
+from harness.runtime.episode.expert import ScriptedExpert
+from harness.runtime.episode.method_api import Method
+from harness.runtime.episode.rollout import RolloutConfig, clip_action, run_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks.lift_can import LiftCan
 from methods.reference import FrozenReference

@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from harness.commands.cli import main
+from harness.cli import main
 
 pytestmark = pytest.mark.slow
 

@@ -1,7 +1,7 @@
 import pytest
 
+from analysis.stats import summarise, wilson_interval
 from harness.kernel.types import EpisodeRecord
-from results.stats import summarise, wilson_interval
 
 
 @pytest.mark.parametrize("k,n,lo,hi", [
@@ -41,7 +41,7 @@ def _ep(task, seed, success):
 
 
 def test_paired_difference_by_hand():
-    from results.stats import paired_difference
+    from analysis.stats import paired_difference
 
     # 6 pairs: a only twice, b only once, three concordant
     d = paired_difference([(1, 0), (1, 0), (0, 1), (1, 1), (0, 0), (1, 1)])
@@ -52,7 +52,7 @@ def test_paired_difference_by_hand():
 
 
 def test_ablation_orderings_pair_by_task_and_seed_and_name_the_verdicts():
-    from results.ablations import full_versus, ordering_report, verdict
+    from analysis.ablation_orderings import full_versus, ordering_report, verdict
 
     # two tasks share seeds 0..39: full wins every task-0 start and loses none, the
     # random option set fails everything; wo_tac has the same episodes as full
@@ -72,8 +72,8 @@ def test_ablation_orderings_pair_by_task_and_seed_and_name_the_verdicts():
 
 
 def test_the_methods_table_has_each_runs_cells_and_the_papers_rows_marked():
-    from results.paper import MAIN_TABLE, TASK_ORDER
-    from results.tables import format_methods_table
+    from analysis.paper import MAIN_TABLE, TASK_ORDER
+    from analysis.tables import format_methods_table
 
     task = {"successes": 3, "episodes": 4, "success_ci_low": 0.3, "success_ci_high": 0.95}
     run = {"method": "act", "variant": "tactile=True", "tasks": {"lift_can": task},

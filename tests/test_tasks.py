@@ -4,12 +4,12 @@ under its suite's realism profile (the physical suite's tasks under the physical
 import numpy as np
 import pytest
 
+from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import SIMS
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.expert import ScriptedExpert
-from harness.runtime.protocol import load_realism, realism_of_task
-from harness.runtime.rollout import RolloutConfig, observe, run_episode, start_episode
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.expert import ScriptedExpert
+from harness.runtime.episode.protocol import load_realism, realism_of_task
+from harness.runtime.episode.rollout import RolloutConfig, observe, run_episode, start_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
 
@@ -87,14 +87,14 @@ def test_reference_fails_somewhere_and_succeeds_somewhere(sim_for, sim_name, tas
 
 
 def _info(task, ep, sim):
-    from harness.runtime.method import Privileged
-    from harness.runtime.rollout import episode_info
+    from harness.runtime.episode.method_api import Privileged
+    from harness.runtime.episode.rollout import episode_info
 
     return episode_info(task), Privileged(task, ep, sim)
 
 
 def test_every_task_is_in_a_suite():
-    from harness.runtime.protocol import load_suite, suite_names
+    from harness.runtime.episode.protocol import load_suite, suite_names
 
     listed = {t for s in suite_names() for t in load_suite(s).tasks}
     assert listed == set(TASK_NAMES)

@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.branches import GroupSpec, collect_group
-from harness.runtime.rollout import RolloutConfig
-from harness.runtime.simulator import make_sim
+from harness.bases.scripted import ScriptedReference
+from harness.runtime.episode.branches import GroupSpec, collect_group
+from harness.runtime.episode.rollout import RolloutConfig
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from harness.tasks.base import task_rng
 from methods.vitar.dictionary import safety_bounds

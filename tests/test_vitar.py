@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from harness.runtime.branches import Branch, BranchGroup, Decision
+from harness.runtime.episode.branches import Branch, BranchGroup, Decision
 from methods.vitar import diagnostics
-from methods.vitar.config import ScoreConfig, ViTaRConfig
 from methods.vitar.dictionary import (
     chunk_motion,
     random_dictionary,
     safety_bounds,
     structured_dictionary,
 )
+from methods.vitar.settings import ScoreConfig, ViTaRConfig
 from methods.vitar.targets import alpha_target, group_targets, ordinal_ranks, scores
 from methods.vitar.train import evidence, task_data, train_egm, train_ram
 
@@ -170,8 +170,8 @@ def test_bad_switches_are_refused_with_the_valid_values():
 
 
 def test_every_ablation_is_a_valid_config_and_names_are_checked():
-    from harness.commands.ablations import ABLATIONS, parse
-    from harness.commands.config import compose
+    from harness.commandline.compose import compose
+    from methods.vitar.commands.ablations import ABLATIONS, parse
     from methods.vitar.method import ViTaR
 
     seen = set()
@@ -188,8 +188,8 @@ def test_every_ablation_is_a_valid_config_and_names_are_checked():
 
 
 def test_ablation_tables_again_refuse_a_missing_source_and_extra_overrides(tmp_path):
-    from harness.commands.ablations import run_ablations
-    from harness.commands.config import UsageError
+    from harness.commandline.compose import UsageError
+    from methods.vitar.commands.ablations import run_ablations
 
     with pytest.raises(UsageError, match="no such file"):
         run_ablations([f"from={tmp_path / 'ablations.json'}"])

@@ -14,20 +14,22 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from harness.commands.config import UsageError, check_names
+from harness.bases.scripted import ScriptedReference
+from harness.commandline.command import Command
+from harness.commandline.compose import check_names
+from harness.commandline.settings import CommandSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.expert import ScriptedExpert
-from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.expert import ScriptedExpert
+from harness.runtime.episode.protocol import eval_seed, load_realism, realism_of_task
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 
 LABEL = 18  # px of caption above each image
 
 
 @dataclass
-class GalleryConfig:
+class GalleryConfig(CommandSettings):
     sims: list[str] = field(default_factory=SIMS.names)
     tasks: list[str] = field(default_factory=TASKS.names)
     output: str = "docs/task_gallery.png"
@@ -36,11 +38,11 @@ class GalleryConfig:
     seed: int = 0
 
     def validate(self) -> None:
+        super().validate()
         check_names(SIMS, self.sims)
         check_names(TASKS, self.tasks)
-        for key in ("width", "height"):
-            if getattr(self, key) < 32:
-                raise UsageError(f"{key} must be an integer >= 32, got {getattr(self, key)!r}")
+        self.check_int("width", at_least=32)
+        self.check_int("height", at_least=32)
 
 
 def _captioned(img: np.ndarray, text: str) -> np.ndarray:
@@ -91,4 +93,6 @@ def make_gallery(cfg: GalleryConfig, echo=print) -> Path:
 
 
 # `harness gallery`: its config (validated before anything runs) and what runs it
-CONFIG, RUN = GalleryConfig, make_gallery
+COMMAND = Command("head-camera start and expert success, every task and sim\n"
+                  "(sims=[...] tasks=[...] output=docs/task_gallery.png)",
+                  make_gallery, GalleryConfig)

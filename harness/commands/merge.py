@@ -18,23 +18,28 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness.commands.config import UsageError
-from harness.commands.plan import plan_run
+from analysis.paired_comparison import same_episode
+from harness.commandline.command import Command
+from harness.commandline.compose import UsageError
+from harness.commandline.settings import CommandSettings
 from harness.kernel.types import EpisodeRecord
-from harness.runtime.journal import Journal
-from results.compare import same_episode
+from harness.pipeline.phases import Run
+from harness.pipeline.plan import plan_run
+from harness.pipeline.state import RunState
+from harness.runtime.records.journal import Journal
 
 HOW_IT_RAN = {"shard", "run_name", "executor", "progress_bar", "publish", "resume",
               "output_dir", "tracking"}
 
 
 @dataclass
-class MergeConfig:
+class MergeConfig(CommandSettings):
     shards: list[str] = field(default_factory=list)  # shard run folders
     run_name: str | None = None  # null: the shards' name without its __shard suffix
     output_dir: str | None = None  # null: the first shard's parent folder
 
     def validate(self) -> None:
+        super().validate()
         if len(self.shards) < 1:
             raise UsageError("merge needs shards=[<folder>,...]: the shard runs to join")
         missing = [s for s in self.shards if not (Path(s) / "run.json").is_file()]
@@ -82,8 +87,6 @@ def merged_records(cfg: MergeConfig) -> tuple[dict, dict[tuple[str, int], Episod
 
 
 def run_merge(cfg: MergeConfig) -> int:
-    from harness.commands.run import RunState, run
-
     whole, records = merged_records(cfg)
     first = Path(cfg.shards[0])
     name = cfg.run_name or first.name.rsplit("__shard", 1)[0]
@@ -98,8 +101,10 @@ def run_merge(cfg: MergeConfig) -> int:
         journal.close()
     if (first / "train" / "report.json").exists():  # a learned method: its trained models
         shutil.copytree(first / "train", out / name / "train")
-    run({**whole, "resume": name})
+    Run({**whole, "resume": name}).execute()  # every phase: the journal has the episodes
     return 0
 
 
-CONFIG, RUN = MergeConfig, run_merge
+COMMAND = Command("shard folders of one run (harness run shard=i/n) joined into one run,\n"
+                  "its summary and MLflow runs (shards=[A,B,...] run_name=)",
+                  run_merge, MergeConfig)

@@ -8,7 +8,7 @@ with its last accepted run; one report; exit 1 on a regression.
 
 The first night of an entry in a simulator has nothing to compare with: its run is accepted
 as the baseline (verdict NEW). Later nights compare with `harness compare`'s rules
-(results/compare.py). The accepted runs are listed in <output_dir>/nightly/accepted.json;
+(analysis/paired_comparison.py). The accepted runs are listed in <output_dir>/nightly/accepted.json;
 `accept=true` replaces them with tonight's. Each night writes report.md and report.json
 under <output_dir>/nightly/<time>/ and logs them to MLflow (experiment `nightly_reports`;
 the runs themselves are in the suite's experiment, `nightly`). Exit
@@ -33,14 +33,16 @@ from typing import Any
 
 import yaml
 
-from harness.commands.compare import CompareConfig, compare_runs
-from harness.commands.config import UsageError, check_names, compose
-from harness.commands.plan import plan_run
-from harness.commands.publish import publish
-from harness.commands.run import run
+from harness.commandline.command import Command
+from harness.commandline.compose import UsageError, check_names, compose
+from harness.commandline.publish import publish
+from harness.commandline.settings import PairedTestSettings, StoreSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime.progress import say
-from harness.runtime.tracking import Tracker, resolve_tracking_uri
+from harness.pipeline.lookup import compare_runs
+from harness.pipeline.phases import Run
+from harness.pipeline.plan import plan_run
+from harness.runtime.records.progress import say
+from harness.runtime.records.tracking import Tracker
 
 REPORT_EXPERIMENT = "nightly_reports"
 
@@ -52,25 +54,21 @@ def nightly_plan() -> dict[str, Any]:
 
 
 @dataclass
-class NightlyConfig:
+class NightlyConfig(StoreSettings, PairedTestSettings):
     sims: list[str] | None = None  # None: conf/nightly.yaml's
     entries: list[str] | None = None  # None: all of conf/nightly.yaml's
-    output_dir: str = "runs"
-    tracking_uri: str | None = None
     accept: bool = False  # tonight's runs become the accepted baselines
-    alpha: float = 0.05
-    margin: float = 0.10
     # given to every run (e.g. executor=serial, or base.perception_noise=2 to degrade)
     overrides: list[str] = field(default_factory=list)
 
     def validate(self) -> None:
+        super().validate()
         plan = nightly_plan()
         check_names(SIMS, self.sims or plan["sims"])
         bad = [e for e in (self.entries or []) if e not in plan["entries"]]
         if bad:
             raise UsageError(f"unknown nightly entr{'ies' if len(bad) > 1 else 'y'} {bad}; "
                              f"valid: {', '.join(plan['entries'])}")
-        CompareConfig(a="a", b="b", alpha=self.alpha, margin=self.margin).validate()
 
 
 def run_overrides(cfg: NightlyConfig, plan: dict, entry: str, sim: str, name: str) -> list[str]:
@@ -83,6 +81,16 @@ def run_overrides(cfg: NightlyConfig, plan: dict, entry: str, sim: str, name: st
     if cfg.tracking_uri:
         ov.append(f"tracking.uri={cfg.tracking_uri}")
     return ov
+
+
+def gated(cfg: dict[str, Any], echo) -> Path:
+    """One cell's run, without the extras: the gate reads the episodes against the accepted
+    run's, not a learned method's matched reference (nor videos)."""
+    run = Run(cfg, echo)
+    run.prepare()
+    run.train()
+    run.evaluate()
+    return run.finish()
 
 
 def run_nightly(cfg: NightlyConfig, echo=say) -> int:
@@ -109,7 +117,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
         t0 = time.perf_counter()
         row: dict[str, Any] = {"sim": sim, "entry": entry, "run": name}
         try:
-            run(configs[(sim, entry)], echo=echo)
+            gated(configs[(sim, entry)], echo)
         except Exception as exc:  # noqa: BLE001 - one failed cell is reported; the night goes on
             row.update(verdict="ERROR", error=f"{type(exc).__name__}: {exc}",
                        traceback=traceback.format_exc(limit=8))
@@ -122,9 +130,8 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
             accepted[key] = {"run": name, "accepted": stamp}
         else:
             row["baseline"] = base["run"]
-            comparison, text = compare_runs(CompareConfig(
-                a=base["run"], b=name, output_dir=cfg.output_dir,
-                tracking_uri=cfg.tracking_uri, alpha=cfg.alpha, margin=cfg.margin))
+            comparison, text = compare_runs(base["run"], name, cfg.output_dir,
+                                            cfg.tracking_uri, cfg.alpha, cfg.margin)
             row.update(verdict=comparison.overall.verdict, identical=comparison.identical,
                        comparison=comparison.to_dict(), table=text)
         row["seconds"] = time.perf_counter() - t0
@@ -152,8 +159,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
     for r in results:
         tracker.client.set_tag(rid, f"verdict/{r['sim']}/{r['entry']}", r["verdict"])
     tracker.client.set_terminated(rid, "FINISHED")
-    uri = resolve_tracking_uri(cfg.tracking_uri, out)
-    echo(f"nightly report: {md} (MLflow run {rid} in {uri})")
+    echo(f"nightly report: {md} (MLflow run {rid} in {cfg.store_uri()})")
     return 1 if failed else 0
 
 
@@ -175,4 +181,7 @@ def report_markdown(report: dict) -> str:
     return "\n".join(parts)
 
 
-CONFIG, RUN = NightlyConfig, run_nightly
+COMMAND = Command("every method in every sim on the nightly suite against its accepted\n"
+                  "run; report in MLflow; exit 1 on REGRESSED\n"
+                  "(sims=[...] entries=[...] accept=true overrides=[...])",
+                  run_nightly, NightlyConfig)

@@ -18,18 +18,18 @@ from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+from analysis.stats import wilson_interval
 from harness.checks.adapter import raw_steps_per_second, restore_error
-from harness.commands.config import UsageError, check_names
-from harness.commands.publish import publish
+from harness.commandline.command import Command
+from harness.commandline.compose import check_names
+from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime import executors
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.protocol import eval_seed, load_realism, realism_of_task
-from harness.runtime.simulator import make_sim
-from harness.runtime.tracking import Tracker
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.episode.protocol import eval_seed, load_realism, realism_of_task
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import WorkerSpec
 from harness.tasks import TASKS
-from results.stats import wilson_interval
 
 METHODS = ("expert", "reference")
 PARITY_NOTES = """Every task in every simulator, the privileged expert and the frozen
@@ -41,23 +41,19 @@ max pose-vector error after restoring a mid-grasp snapshot and replaying 20 step
 
 
 @dataclass
-class ParityConfig:
+class ParityConfig(StoreSettings, PublishSettings):
     sims: list[str] = field(default_factory=SIMS.names)
     tasks: list[str] = field(default_factory=TASKS.names)
     episodes: int = 100
     seed: int = 0
     workers: int | None = None
-    output_dir: str = "runs"
-    tracking_uri: str | None = None
-    publish: str | None = None  # a Markdown file to write the stamped table to
 
     def validate(self) -> None:
+        super().validate()
         check_names(SIMS, self.sims)
         check_names(TASKS, self.tasks)
-        if self.episodes < 1:
-            raise UsageError(f"episodes must be a positive integer, got {self.episodes!r}")
-        if self.workers is not None and self.workers < 1:
-            raise UsageError(f"workers must be a positive integer or null, got {self.workers!r}")
+        self.check_int("episodes")
+        self.check_int("workers", optional=True)
 
 
 def measure_adapter(sim_name: str) -> dict[str, float]:
@@ -96,9 +92,8 @@ def run_parity(cfg: ParityConfig, echo=print) -> Path:
     _log(cfg, report, out_dir)
     echo(table)
     echo(f"parity report: {out_dir / 'parity.json'}")
-    if cfg.publish:
-        title = "Parity: expert and reference in every simulator"
-        echo(f"published: {publish(cfg.publish, title, table, PARITY_NOTES)}")
+    cfg.publish_page("Parity: expert and reference in every simulator", table, PARITY_NOTES,
+                     echo)
     return out_dir / "parity.json"
 
 
@@ -133,8 +128,6 @@ def format_parity(report: dict) -> str:
 
 
 def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
-    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, "parity",
-                                         out_dir.name, asdict(cfg))
     metrics = {}
     for c in report["cells"]:
         metrics[f"parity/{c['sim']}/{c['task']}/{c['method']}_success_rate"] = (
@@ -142,9 +135,10 @@ def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:
     for sim, a in report["adapters"].items():
         metrics[f"parity/{sim}/restore_error"] = a["restore_error"]
         metrics[f"parity/{sim}/raw_steps_per_s"] = a["raw_steps_per_s"]
-    tracker.client.log_artifact(run_id, str(out_dir / "parity.md"))
-    tracker.finish_parent(run_id, metrics, out_dir / "parity.json")
+    cfg.log_report("parity", out_dir.name, metrics, [out_dir / "parity.md"],
+                   out_dir / "parity.json")
 
 
-# `harness parity`: its config (validated before anything runs) and what runs it
-CONFIG, RUN = ParityConfig, run_parity
+COMMAND = Command("expert and reference in every simulator, same seeds\n"
+                  "(sims=[...] tasks=[...] episodes=N workers=N publish=...)",
+                  run_parity, ParityConfig)

@@ -19,12 +19,8 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
-from harness.commands.config import UsageError
-from harness.commands.publish import command_line, publish
-from harness.commands.runs import download
-from harness.runtime.tracking import Tracker, git_commit, method_runs, resolve_tracking_uri
-from results.figures import ablation_deltas, success_bars
-from results.report import (
+from analysis.figures import ablation_deltas, success_bars
+from analysis.paper_tables import (
     Table,
     ablation_tables,
     main_table,
@@ -32,10 +28,16 @@ from results.report import (
     rl_table,
     stability_table,
 )
+from harness.commandline.command import Command
+from harness.commandline.compose import UsageError
+from harness.commandline.publish import command_line, publish
+from harness.commandline.settings import CommandSettings
+from harness.pipeline.lookup import download
+from harness.runtime.records.tracking import Tracker, git_commit, method_runs, resolve_tracking_uri
 
 
 @dataclass
-class ReportConfig:
+class ReportConfig(CommandSettings):
     stores: list[str] = field(default_factory=lambda: ["runs"])  # output dirs or MLflow URIs
     suite: str = "univtac"
     sim: str = "pybullet"
@@ -44,12 +46,12 @@ class ReportConfig:
     log: bool = True  # log the report folder to MLflow (the first store)
 
     def validate(self) -> None:
-        if not self.stores:
-            raise UsageError("stores must name at least one run folder or MLflow URI")
         from harness.kernel.catalog import SIMS
 
-        if self.sim not in SIMS.names():
-            raise UsageError(f"unknown sim {self.sim!r}; valid: {', '.join(SIMS.names())}")
+        super().validate()
+        if not self.stores:
+            raise UsageError("stores must name at least one run folder or MLflow URI")
+        self.check_choice("sim", SIMS.names())
 
 
 def _uri(store: str) -> str:
@@ -203,4 +205,6 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
     return path
 
 
-CONFIG, RUN = ReportConfig, run_report
+COMMAND = Command("the paper's tables and figures from the MLflow stores, port beside\n"
+                  "paper (stores=[runs] sim=pybullet output=docs/results/report)",
+                  run_report, ReportConfig)

@@ -12,14 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harness.commands.config import DEFAULT_CONTROL_HZ, UsageError, check_names
+from harness.bases.remote.server import SUITE_REALISM, serve
+from harness.commandline.command import Command
+from harness.commandline.compose import DEFAULT_CONTROL_HZ, UsageError, check_names
+from harness.commandline.settings import CommandSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime.protocol import realism_names
-from harness.runtime.remote_server import SUITE_REALISM, serve
+from harness.runtime.episode.protocol import realism_names
 
 
 @dataclass
-class ServeBaseConfig:
+class ServeBaseConfig(CommandSettings):
     host: str = "127.0.0.1"  # loopback only; 0.0.0.0 to serve other machines
     port: int = 8777  # base=remote's default url; 0: a free port
     sim: str = "pybullet"
@@ -29,20 +31,20 @@ class ServeBaseConfig:
     max_sessions: int = 1024  # least recently used sessions beyond this are dropped
 
     def validate(self) -> None:
+        super().validate()
         check_names(SIMS, [self.sim])
-        valid = [SUITE_REALISM, *realism_names()]
-        if self.realism not in valid:
-            raise UsageError(f"unknown realism {self.realism!r}; valid: {', '.join(valid)}")
+        self.check_choice("realism", [SUITE_REALISM, *realism_names()])
         if not 0 <= self.port <= 65535:
             raise UsageError(f"port must be in [0, 65535] (0: a free one), got {self.port}")
         if self.control_hz <= 0:
             raise UsageError(f"control_hz must be > 0, got {self.control_hz}")
-        if self.max_sessions < 1:
-            raise UsageError(f"max_sessions must be >= 1, got {self.max_sessions}")
+        self.check_int("max_sessions")
 
 
 def serve_base(cfg: ServeBaseConfig) -> None:
     serve(cfg.host, cfg.port, cfg.sim, cfg.control_hz, cfg.realism, cfg.max_sessions)
 
 
-CONFIG, RUN = ServeBaseConfig, serve_base
+COMMAND = Command("the scripted base over HTTP, for `run base=remote` (host=127.0.0.1\n"
+                  "port=8777 or 0 for a free one, sim=pybullet realism=suite|nominal|physical)",
+                  serve_base, ServeBaseConfig)

@@ -4,7 +4,7 @@ summary.json.
 
     harness sync runs/univtac__reference__default__pybullet__0__20261217T080000
 
-Sending twice sends nothing twice (harness/runtime/outbox.py); `tracking_uri=` sends to
+Sending twice sends nothing twice (harness/runtime/records/outbox.py); `tracking_uri=` sends to
 another server than the run's.
 """
 
@@ -14,18 +14,19 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.commands.config import UsageError
-from harness.runtime.outbox import OUTBOX, pending, sync_outbox
-from harness.runtime.tracking import resolve_tracking_uri
+from harness.commandline.command import Command
+from harness.commandline.compose import UsageError
+from harness.commandline.settings import StoreSettings
+from harness.runtime.records.outbox import OUTBOX, pending, sync_outbox
+from harness.runtime.records.tracking import resolve_tracking_uri
 
 
 @dataclass
-class SyncConfig:
+class SyncConfig(StoreSettings):
     run: str = ""
-    output_dir: str = "runs"
-    tracking_uri: str | None = None
 
     def validate(self) -> None:
+        super().validate()
         if not self.run:
             raise UsageError("sync needs a run: harness sync <run folder or name>")
 
@@ -69,5 +70,6 @@ def run_sync(cfg: SyncConfig, echo=print) -> int:
     return 0
 
 
-CONFIG, RUN = SyncConfig, run_sync
-POSITIONAL = ("run",)
+COMMAND = Command("send the MLflow writes a run queued while its tracking server was\n"
+                  "down (its mlflow_outbox/), once: harness sync RUN",
+                  run_sync, SyncConfig, positional=("run",))

@@ -23,30 +23,26 @@ import numpy as np
 
 from harness.checks import tactile as checks
 from harness.checks.probe import press_and_drag
-from harness.commands.config import UsageError, check_names
-from harness.commands.publish import publish
+from harness.commandline.command import Command
+from harness.commandline.compose import check_names
+from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime.protocol import eval_seed
-from harness.runtime.simulator import make_sim
-from harness.runtime.tracking import Tracker
+from harness.runtime.episode.protocol import eval_seed
+from harness.runtime.episode.simulator import make_sim
 from harness.tactile.strip import render_strip, save_png
 
 
 @dataclass
-class TactileReportConfig:
+class TactileReportConfig(StoreSettings, PublishSettings):
     sims: list[str] = field(default_factory=SIMS.names)
     presses: int = 80  # texture presses per simulator; 60% train the classifier
     slip_seeds: int = 10  # lift_can starts of the slip-lead check
-    output_dir: str = "runs"
-    tracking_uri: str | None = None
-    publish: str | None = None  # a Markdown file to write the stamped table to
 
     def validate(self) -> None:
+        super().validate()
         check_names(SIMS, self.sims)
-        if self.presses < 4:
-            raise UsageError(f"presses must be an integer >= 4, got {self.presses!r}")
-        if self.slip_seeds < 1:
-            raise UsageError(f"slip_seeds must be an integer >= 1, got {self.slip_seeds!r}")
+        self.check_int("presses", at_least=4)
+        self.check_int("slip_seeds")
 
 
 TACTILE_NOTES = """Per simulator: texture detection (held-out accuracy of a logistic
@@ -128,15 +124,11 @@ def run_report(cfg: TactileReportConfig, echo=print) -> Path:
     for name, r in report["sims"].items():
         echo(f"strip ({name}): {r['strip']}")
     echo(f"tactile report: {out_dir / 'tactile.json'}")
-    if cfg.publish:
-        title = "The tactile signal in every simulator"
-        echo(f"published: {publish(cfg.publish, title, table, TACTILE_NOTES)}")
+    cfg.publish_page("The tactile signal in every simulator", table, TACTILE_NOTES, echo)
     return out_dir / "tactile.json"
 
 
 def _log(cfg: TactileReportConfig, report: dict, out_dir: Path) -> None:
-    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, "tactile",
-                                         out_dir.name, asdict(cfg))
     metrics = {}
     for sim, r in report["sims"].items():
         for key in ("texture_accuracy", "mirror_max_mm", "tactile_ms_per_step_update",
@@ -144,13 +136,14 @@ def _log(cfg: TactileReportConfig, report: dict, out_dir: Path) -> None:
             metrics[f"tactile/{sim}/{key}"] = r[key]
         if r["slip_lead_steps_mean"] is not None:
             metrics[f"tactile/{sim}/slip_lead_steps"] = r["slip_lead_steps_mean"]
-        tracker.client.log_artifact(run_id, r["strip"])
     for phase, names in report.get("spread", {}).items():
         for name, spread in names.items():
             metrics[f"tactile/spread/{phase}/{name.replace('/', '_')}"] = spread
-    tracker.client.log_artifact(run_id, str(out_dir / "tactile.md"))
-    tracker.finish_parent(run_id, metrics, out_dir / "tactile.json")
+    strips = [r["strip"] for r in report["sims"].values()]
+    cfg.log_report("tactile", out_dir.name, metrics, [*strips, out_dir / "tactile.md"],
+                   out_dir / "tactile.json")
 
 
-# `harness tactile`: its config (validated before anything runs) and what runs it
-CONFIG, RUN = TactileReportConfig, run_report
+COMMAND = Command("the tactile model's checks and picture strip per simulator\n"
+                  "(sims=[...] presses=N slip_seeds=N publish=...)",
+                  run_report, TactileReportConfig)

@@ -31,24 +31,25 @@ from typing import Any
 
 import numpy as np
 
-from harness.commands.config import UsageError, check_names, compose
-from harness.commands.plan import plan_run
-from harness.commands.publish import publish
-from harness.commands.run import train_method
+from analysis.stats import matched_start, wilson_interval
+from harness.commandline.command import Command
+from harness.commandline.compose import UsageError, check_names, compose
+from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import METHODS, SIMS
 from harness.kernel.types import EpisodeRecord
-from harness.runtime.jobs import EpisodeJob
-from harness.runtime.journal import Journal
-from harness.runtime.protocol import eval_seed, load_suite, suite_names
-from harness.runtime.tracking import Tracker, resolve_tracking_uri
-from harness.runtime.worker import Worker
-from results.stats import matched_start, wilson_interval
+from harness.pipeline.plan import plan_run
+from harness.pipeline.training import train_method
+from harness.runtime.episode.protocol import eval_seed, load_suite, suite_names
+from harness.runtime.execution.jobs import EpisodeJob
+from harness.runtime.execution.worker import Worker
+from harness.runtime.records.journal import Journal
+from harness.runtime.records.tracking import Tracker, resolve_tracking_uri
 
 VERDICTS = ("simulator", "operator")
 
 
 @dataclass
-class TrialsConfig:
+class TrialsConfig(StoreSettings, PublishSettings):
     suite: str = "physical"
     methods: list[str] = field(default_factory=lambda: ["reference", "expert"])
     sim: str = "pybullet"
@@ -56,14 +57,11 @@ class TrialsConfig:
     tasks: list[str] | None = None  # None: the suite's tasks
     seed: int = 0
     verdict: str = "simulator"
-    output_dir: str = "runs"
-    tracking_uri: str | None = None
     resume: str | None = None  # a session name under output_dir
-    publish: str | None = None  # a Markdown file to write the session's table to, stamped
 
     def validate(self) -> None:
-        if self.suite not in suite_names():
-            raise UsageError(f"unknown suite {self.suite!r}; valid: {', '.join(suite_names())}")
+        super().validate()
+        self.check_choice("suite", suite_names())
         suite = load_suite(self.suite)
         check_names(SIMS, [self.sim])
         if not self.methods or len(set(self.methods)) != len(self.methods):
@@ -74,12 +72,9 @@ class TrialsConfig:
             if t not in suite.tasks:
                 raise UsageError(f"unknown task of suite {suite.name!r} {t!r}; valid: "
                                  f"{', '.join(suite.tasks)}")
-        if self.verdict not in VERDICTS:
-            raise UsageError(f"unknown verdict {self.verdict!r}; valid: {', '.join(VERDICTS)}")
-        if self.trials is not None and self.trials < 1:
-            raise UsageError(f"trials must be a positive integer, got {self.trials!r}")
-        if self.seed < 0:
-            raise UsageError(f"seed must be a non-negative integer, got {self.seed!r}")
+        self.check_choice("verdict", VERDICTS)
+        self.check_int("trials", optional=True)
+        self.check_int("seed", at_least=0)
 
 
 @dataclass(frozen=True)
@@ -235,10 +230,8 @@ def run_trials(cfg: TrialsConfig, echo=print, verdict: Verdict | None = None) ->
     _track(cfg, session, summary)
     echo(format_trials(summary))
     echo(f"trials: {session / 'trials.csv'}\nsummary: {path}")
-    if cfg.publish:
-        doc = publish(cfg.publish, f"{cfg.suite} trials", format_trials_markdown(summary),
-                      f"Session `{session.name}` under `{cfg.output_dir}`.")
-        echo(f"published: {doc}")
+    cfg.publish_page(f"{cfg.suite} trials", format_trials_markdown(summary),
+                     f"Session `{session.name}` under `{cfg.output_dir}`.", echo)
     return path
 
 
@@ -287,13 +280,10 @@ def _write_csv(path: Path, records: list[TrialRecord]) -> None:
 
 
 def _track(cfg: TrialsConfig, session: Path, summary: dict) -> None:
-    tracker, run_id = Tracker.report_run(cfg.tracking_uri, cfg.output_dir, cfg.suite,
-                                         session.name, asdict(cfg))
     metrics = {f"trials/{t}/{m}/success_rate": c["success_rate"]
                for t, per in summary["tasks"].items() for m, c in per.items()}
-    for p in ("trials.csv", "schedule.json"):
-        tracker.client.log_artifact(run_id, str(session / p))
-    tracker.finish_parent(run_id, metrics, session / "summary.json")
+    cfg.log_report(cfg.suite, session.name, metrics,
+                   [session / "trials.csv", session / "schedule.json"], session / "summary.json")
 
 
 def format_trials(summary: dict) -> str:
@@ -334,4 +324,7 @@ def format_trials_markdown(summary: dict) -> str:
 
 
 # `harness trials`: its config (validated before anything runs) and what runs it
-CONFIG, RUN = TrialsConfig, run_trials
+COMMAND = Command("the physical protocol: methods interleaved trial by trial\n"
+                  "(suite=physical methods=[reference,expert] sim=pybullet trials=20\n"
+                  " verdict=simulator|operator resume=<session>)",
+                  run_trials, TrialsConfig)

@@ -3,9 +3,10 @@
 - SIMS: every package under adapters/ registers its adapter ("module:Class") and its engine
   settings dataclass in its `__init__` (which must not import the engine).
 - METHODS: every module or package under methods/ registers its method the same way.
+- BASES: every module or package under harness/bases/ registers its frozen base.
 
-Tasks register in harness.tasks (the domain) and base policies in harness.runtime.bases;
-the kernel names adapters and methods only as strings, so it imports neither.
+Tasks register in harness.tasks (the domain); the kernel names adapters, methods and bases
+only as strings, so it imports none of them.
 """
 
 from __future__ import annotations
@@ -20,3 +21,4 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 SIMS = Registry("sim", discover="adapters")
 METHODS = Registry("method", discover="methods")
+BASES = Registry("base", discover="harness.bases")

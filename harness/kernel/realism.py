@@ -3,7 +3,7 @@
 The physical suite runs its tasks with the paper's physical-robot conditions
 (the paper's Supplementary, physical setup): 10 Hz control, 30 Hz sensing, actuation
 latency and sensor noise. A profile is plain data (suites/realism/*.yaml, the Hydra group
-`realism`, loaded by harness.runtime.protocol); `adapter_config` turns it into the
+`realism`, loaded by harness.runtime.episode.protocol); `adapter_config` turns it into the
 adapter's settings and `sensor_noise` into the tactile model's, which is where every effect
 is implemented, once for all simulators:
 

@@ -96,7 +96,7 @@ class Observation:
     contacts: dict[str, list[Contact]]  # raw engine contacts: privileged methods only, else {}
     _render: Callable[[str, int, int], np.ndarray] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
-    # the scene's bodies as a camera pose estimator sees them (harness.runtime.perception)
+    # the scene's bodies as a camera pose estimator sees them (harness.runtime.episode.perception)
     _objects: Callable[[], np.ndarray] | None = None
     # Both pads' tactile reading (harness.tactile.sensor.TactileReading): images, markers
     # and the descriptors m and z, each computed only when read.

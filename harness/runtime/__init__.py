@@ -1,8 +1,11 @@
-"""The runtime: running episodes and jobs, wherever and however many.
+"""The runtime: running episodes and jobs, wherever and however many, and keeping what they
+give. Three rooms, each importing only the ones below it (`make lint` holds them to it):
 
-`rollout` runs one episode (base chunk -> method -> clip -> execute -> judge); `bases` are
-the frozen base policies it is given; `method` is the API every method implements;
-`branches` the restored-state branching that methods learn from; `jobs` the work a worker
-runs; `worker` and `executors` where (in-process, local processes); `journal` makes results
-durable; `tracking` is the one place that talks to MLflow; `protocol` fixes seeds and suites.
+- `records`   what a run keeps: the journal, MLflow (tracking, its outbox), progress lines,
+              episode videos, the demonstrations dataset;
+- `execution` where jobs run: the job types, the worker, the executors (serial, processes,
+              Ray) and the scheduler they share;
+- `episode`   one episode and what it is made of: the rollout, the method and base APIs,
+              the simulator a run uses, perception, contact events, restored-state
+              branches, the privileged expert, suites and seeds.
 """

@@ -16,9 +16,9 @@ import numpy as np
 
 from harness.kernel.scene import Scene, Shape, TactileTexture
 from harness.kernel.types import ContactPatch
-from harness.tactile.config import Grid, TactileConfig
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.raycast import surface_height
+from harness.tactile.settings import Grid, TactileConfig
 
 # Without the body's shape (a mesh, the robot itself): each contact point presses like a
 # sphere of this radius, about a fingertip-sized feature.

@@ -21,7 +21,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from harness.tactile.config import TactileConfig, marker_reference_mm
+from harness.tactile.settings import TactileConfig, marker_reference_mm
 
 PAD_M_NAMES = ("mean_dx", "mean_dy", "mean_mag", "max_mag", "divergence", "curl", "active")
 PAD_Z_NAMES = ("mean_r", "mean_g", "mean_b", "std_r", "std_g", "std_b", "area", "cx", "cy",

@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage
 
 from harness.kernel.types import ContactPatch
-from harness.tactile.config import Grid, TactileConfig, marker_reference_mm, mm_to_px
+from harness.tactile.settings import Grid, TactileConfig, marker_reference_mm, mm_to_px
 from harness.tactile.shear import Spring
 
 

@@ -17,7 +17,6 @@ import numpy as np
 from harness.kernel.scene import Scene
 from harness.kernel.types import PADS, ContactPatch
 from harness.tactile import descriptors as desc
-from harness.tactile.config import Grid, TactileConfig, marker_reference_mm
 from harness.tactile.depth import (
     Surface,
     footprint_box_mm,
@@ -26,6 +25,7 @@ from harness.tactile.depth import (
     surfaces_of,
 )
 from harness.tactile.markers import marker_array, marker_motion_mm
+from harness.tactile.settings import Grid, TactileConfig, marker_reference_mm
 from harness.tactile.shading import shade
 from harness.tactile.shear import Spring, step_springs
 

@@ -12,7 +12,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from harness.tactile.config import TactileConfig, mm_to_px
+from harness.tactile.settings import TactileConfig, mm_to_px
 
 # Red, green and blue LEDs around the gel, 120 degrees apart, low over its surface (as in
 # GelSight Mini); elevation above the gel plane.

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.kernel.types import ContactPatch
-from harness.tactile.config import TactileConfig
+from harness.tactile.settings import TactileConfig
 
 DEFAULT_FRICTION = 0.8  # for a toucher the scene does not describe (the robot itself)
 

@@ -61,7 +61,7 @@ class Task(ABC):
     horizon: int = 100  # policy actions after the hand-over
     held_object: str | None = None  # body whose in-hand slip is watched
     slip_limit: float = 0.05  # m; in-hand slip beyond this is unsafe (TASKS.md)
-    # The contact events (harness.runtime.events) at which touch may change the outcome:
+    # The contact events (harness.runtime.episode.events) at which touch may change the outcome:
     # the decision points of branch collection and of a deployed ViTaR. Each task keeps
     # the kinds where its touch-aware correction lies (chosen on training seeds).
     decision_events: tuple[str, ...] = ("grasp", "touch_onset", "touch_loss", "shear", "load")

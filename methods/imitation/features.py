@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.runtime.demos import IMAGE_KEYS, PROPRIO_KEYS
-from methods.imitation.config import ImitationConfig
+from harness.runtime.records.demos import IMAGE_KEYS, PROPRIO_KEYS
+from methods.imitation.settings import ImitationConfig
 
 
 def history(cfg: ImitationConfig) -> int:

@@ -1,7 +1,7 @@
 """`method=act` and `method=tactile_vla`: learn from the expert's demonstrations, then act
 alone (they replace the frozen base's chunk; they do not adapt it).
 
-learn() per task: the demonstrations (harness.runtime.demos: recorded once, reused by every
+learn() per task: the demonstrations (harness.runtime.records.demos: recorded once, reused by every
 imitation method and run), then training as worker jobs, one task per worker. act(): the
 same inputs as in training, read from the observations so far; a chunk predicted every step
 and the action of this step averaged over every chunk that covers it (ACT's temporal
@@ -19,11 +19,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from harness.kernel.types import Observation
-from harness.runtime.demos import DemoSpec, collect_demos, load_demos, observation_record
-from harness.runtime.jobs import Job, WorkerContext
-from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
-from methods.imitation.config import ACTConfig, ImitationConfig, TactileVLAConfig
+from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.execution.jobs import Job, WorkerContext
+from harness.runtime.records.demos import DemoSpec, collect_demos, load_demos, observation_record
 from methods.imitation.features import history, tokens
+from methods.imitation.settings import ACTConfig, ImitationConfig, TactileVLAConfig
 from methods.mlflow_models import save_mlflow_model
 from methods.settings import variant_name
 

@@ -11,9 +11,9 @@ import numpy as np
 import torch
 
 from harness.kernel.types import ACTION_DIM
-from methods.imitation.config import ACTConfig, ImitationConfig
 from methods.imitation.features import action_chunks, tokens
 from methods.imitation.model import ChunkPolicy
+from methods.imitation.settings import ACTConfig, ImitationConfig
 
 CURVE_EVERY = 50  # steps per point of the logged loss curve
 

@@ -6,6 +6,6 @@ and torch are imported only by methods.rl.method, when a run names one of them."
 from harness.kernel.catalog import METHODS
 
 METHODS.register("ppo_option", "methods.rl.method:PPOOption",
-                 settings="methods.rl.config:PPOOptionConfig")
+                 settings="methods.rl.settings:PPOOptionConfig")
 METHODS.register("sac_residual", "methods.rl.method:SACResidual",
-                 settings="methods.rl.config:SACResidualConfig")
+                 settings="methods.rl.settings:SACResidualConfig")

@@ -1,6 +1,6 @@
 """A Gymnasium environment over ViTaR's decision points, for one task.
 
-An episode is the run's episode (harness.runtime.rollout's loop: observe, the base's chunk,
+An episode is the run's episode (harness.runtime.episode.rollout's loop: observe, the base's chunk,
 the chunk to execute, per-action clipping and safety checks through `execute`), paused at
 each decision point ViTaR would decide at (interface.DecisionSchedule):
 
@@ -31,9 +31,9 @@ import gymnasium as gym
 import numpy as np
 
 from harness.kernel.sim import SimAdapter
-from harness.runtime.bases import BasePolicy
-from harness.runtime.protocol import EVAL_SEED_BASE, is_eval_seed
-from harness.runtime.rollout import Progress, RolloutConfig, execute, observe, start_episode
+from harness.runtime.episode.base_api import BasePolicy
+from harness.runtime.episode.protocol import EVAL_SEED_BASE, is_eval_seed
+from harness.runtime.episode.rollout import Progress, RolloutConfig, execute, observe, start_episode
 from harness.tasks.base import Task
 from methods.rl.interface import (
     DecisionSchedule,
@@ -42,7 +42,7 @@ from methods.rl.interface import (
     decision_vector,
     observation_space,
 )
-from methods.vitar.config import ViTaRConfig
+from methods.vitar.settings import ViTaRConfig
 
 Actions = OptionActions | ResidualActions
 

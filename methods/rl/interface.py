@@ -21,12 +21,12 @@ import numpy as np
 from gymnasium import spaces
 
 from harness.kernel.types import Observation
-from harness.runtime.events import ContactEvents
+from harness.runtime.episode.events import ContactEvents
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks import TASKS
-from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import COORDINATES
 from methods.vitar.features import state_vector
+from methods.vitar.settings import ViTaRConfig
 
 # x_i is not bounded by construction; measured on PyBullet its entries stay within +-6.
 # The bound only gives the observation space finite limits (SB3 and gymnasium warn on

@@ -29,12 +29,11 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from harness.kernel.catalog import METHODS
 from harness.kernel.types import Observation
-from harness.runtime.branches import load_groups
-from harness.runtime.jobs import Job, WorkerContext
-from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
-from harness.runtime.protocol import train_seed
-from harness.runtime.rollout import RolloutConfig
-from methods.rl.config import PPOOptionConfig, RLConfig, SACResidualConfig, budget_rule
+from harness.runtime.episode.branches import load_groups
+from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.episode.rollout import RolloutConfig
+from harness.runtime.execution.jobs import Job, WorkerContext
 from methods.rl.env import DecisionEnv
 from methods.rl.interface import (
     DecisionSchedule,
@@ -43,6 +42,7 @@ from methods.rl.interface import (
     decision_vector,
     residual_limit,
 )
+from methods.rl.settings import PPOOptionConfig, RLConfig, SACResidualConfig, budget_rule
 from methods.rl.training import EPISODE_WINDOW, deterministic_torch, train
 from methods.settings import variant_name
 from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary

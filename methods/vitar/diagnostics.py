@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.runtime.branches import BranchGroup
+from harness.runtime.episode.branches import BranchGroup
 from methods.vitar.targets import BASE, GroupTargets
 
 

@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from harness.runtime.method import TrainContext
-from harness.runtime.protocol import train_seed
-from harness.runtime.rollout import RolloutConfig
-from methods.vitar.config import ViTaRConfig
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.episode.rollout import RolloutConfig
 from methods.vitar.jobs import BaseChunksJob
+from methods.vitar.settings import ViTaRConfig
 
 COORDINATES = ("dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper")
 

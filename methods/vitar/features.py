@@ -16,7 +16,7 @@ import zlib
 
 import numpy as np
 
-from harness.runtime.branches import Decision
+from harness.runtime.episode.branches import Decision
 from harness.tasks import TASKS
 
 INSTRUCTION_DIM = 16

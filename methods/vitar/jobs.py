@@ -1,5 +1,5 @@
 """ViTaR's data collection as worker jobs: they run wherever the training context sends
-them (harness.runtime.jobs), on the run's simulator and base."""
+them (harness.runtime.execution.jobs), on the run's simulator and base."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from harness.runtime.branches import BranchGroup, GroupSpec, base_chunks, collect_groups
-from harness.runtime.jobs import Job, WorkerContext
-from harness.runtime.method import TrainContext
-from methods.vitar.config import ViTaRConfig
+from harness.runtime.episode.branches import BranchGroup, GroupSpec, base_chunks, collect_groups
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.execution.jobs import Job, WorkerContext
+from methods.vitar.settings import ViTaRConfig
 
 COLLECTION = 2  # the version of the group collection, part of the cache key
 

@@ -19,20 +19,20 @@ from typing import Any
 import numpy as np
 
 from harness.kernel.types import Observation
-from harness.runtime.branches import GroupSpec, load_groups, save_groups
-from harness.runtime.events import ContactEvents
-from harness.runtime.method import EpisodeInfo, Method, Privileged, TrainContext
-from harness.runtime.protocol import train_seed
-from harness.runtime.rollout import RolloutConfig
+from harness.runtime.episode.branches import GroupSpec, load_groups, save_groups
+from harness.runtime.episode.events import ContactEvents
+from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged, TrainContext
+from harness.runtime.episode.protocol import train_seed
+from harness.runtime.episode.rollout import RolloutConfig
 from harness.tasks import TASKS
 from methods.mlflow_models import save_mlflow_model
 from methods.settings import variant_name
 from methods.vitar import diagnostics
-from methods.vitar.config import ViTaRConfig
 from methods.vitar.dictionary import base_runs, safety_bounds, task_dictionary
 from methods.vitar.features import state_vector
 from methods.vitar.jobs import BranchGroupJob, groups_cache
 from methods.vitar.policy import TaskPolicy, fit_policy
+from methods.vitar.settings import ViTaRConfig
 from methods.vitar.targets import BASE
 from methods.vitar.train import evidence, task_data
 

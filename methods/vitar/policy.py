@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from methods.vitar.config import ViTaRConfig
 from methods.vitar.models import EGM, Scale, Selector
+from methods.vitar.settings import ViTaRConfig
 from methods.vitar.targets import BASE
 from methods.vitar.train import (
     RAM,

@@ -1,6 +1,6 @@
 """The two diagnostic protocols of the paper's Supplementary, on a trained ViTaR run, as
-worker jobs plus the per-group figures they are read by (results/stability.py and
-results/multiscale.py aggregate them).
+worker jobs plus the per-group figures they are read by (analysis/stability_figures.py and
+analysis/multiscale_figures.py aggregate them).
 
 - Stability (tab:sensitivity b): every branch of an analysed group repeated K times from
   the same restored state, repeat r under noise stream r and in its own random order.
@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from harness.runtime.branches import (
+from harness.runtime.episode.branches import (
     BranchGroup,
     Decision,
     DecisionState,
@@ -28,10 +28,10 @@ from harness.runtime.branches import (
     decision_points,
     repeat_group,
 )
-from harness.runtime.jobs import Job, WorkerContext
-from methods.vitar.config import ViTaRConfig
+from harness.runtime.execution.jobs import Job, WorkerContext
 from methods.vitar.features import decision_vector
 from methods.vitar.policy import TaskPolicy
+from methods.vitar.settings import ViTaRConfig
 from methods.vitar.targets import BASE, group_targets, scores
 from methods.vitar.train import restore_tolerance
 

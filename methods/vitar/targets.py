@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.runtime.branches import Branch, BranchGroup
-from methods.vitar.config import ScoreConfig
+from harness.runtime.episode.branches import Branch, BranchGroup
+from methods.vitar.settings import ScoreConfig
 
 BASE = 0
 

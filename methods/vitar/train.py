@@ -13,10 +13,10 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from harness.runtime.branches import BranchGroup
-from methods.vitar.config import ViTaRConfig
+from harness.runtime.episode.branches import BranchGroup
 from methods.vitar.features import candidate_vectors, decision_vector
 from methods.vitar.models import EGM, Scale, Selector
+from methods.vitar.settings import ViTaRConfig
 from methods.vitar.targets import BASE, GroupTargets, alpha_target, group_targets, ordinal_ranks
 
 

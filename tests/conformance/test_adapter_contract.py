@@ -14,7 +14,7 @@ from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_bl
 from harness.kernel.catalog import SIMS
 from harness.kernel.geometry import Pose, rotation_distance
 from harness.kernel.types import GRIPPER_MAX
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 
 # Max pose-vector error after restore + 20 replayed steps, per adapter (adapter READMEs).

@@ -1,5 +1,6 @@
-"""The method contract (harness/runtime/method.py), checked for every registered method, so
-a new baseline is tested the day it is registered: it declares what it is, builds from its
+"""The method contract (harness/runtime/episode/method_api.py), checked for every registered
+method, so a new baseline is tested the day it is registered: it declares what it is,
+builds from its
 settings' defaults and refuses unknown ones, learns (if it trains) from real rollouts on
 training seeds, runs whole episodes through the rollout, sees only what it declares, and
 gives the same episode for the same seed."""
@@ -11,13 +12,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import METHODS
-from harness.runtime import executors
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.method import Method, TrainContext
-from harness.runtime.rollout import run_episode
-from harness.runtime.simulator import make_sim
-from harness.runtime.worker import WorkerSpec
+from harness.runtime.episode.method_api import Method, TrainContext
+from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.simulator import make_sim
+from harness.runtime.execution import executors
+from harness.runtime.execution.worker import WorkerSpec
 from harness.tasks import TASKS
 
 pytestmark = pytest.mark.slow

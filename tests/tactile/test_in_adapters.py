@@ -10,10 +10,10 @@ import pytest
 from harness.checks import tactile as checks
 from harness.checks.adapter import grasp_block
 from harness.checks.probe import press_and_drag
-from harness.commands.config import UsageError, compose_command
+from harness.commandline.compose import UsageError, compose_command
 from harness.kernel.catalog import SIMS
 from harness.kernel.types import PADS
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.simulator import make_sim
 from harness.tactile.descriptors import M_NAMES, Z_NAMES
 
 # m after restoring a mid-drag snapshot and replaying 4 steps, per adapter: PhysX's restore

@@ -11,10 +11,10 @@ from harness.checks.tactile import held_out_accuracy
 from harness.kernel.geometry import Pose
 from harness.kernel.scene import Body, Cylinder, Scene, Shape, Sphere, TactileTexture
 from harness.kernel.types import ContactPatch
-from harness.tactile.config import TactileConfig, marker_reference_mm
 from harness.tactile.descriptors import M_NAMES, Z_NAMES
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.sensor import TactileSensor
+from harness.tactile.settings import TactileConfig, marker_reference_mm
 
 MU = 0.8
 SCENE = Scene(bodies=(

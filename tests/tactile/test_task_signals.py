@@ -8,13 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from harness.bases.scripted import ScriptedReference
 from harness.checks.tactile import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
 from harness.kernel.types import PADS
-from harness.runtime.bases import ScriptedReference
-from harness.runtime.protocol import load_realism
-from harness.runtime.rollout import Progress as Counters
-from harness.runtime.rollout import RolloutConfig, execute, observe, start_episode
-from harness.runtime.simulator import make_sim
+from harness.runtime.episode.protocol import load_realism
+from harness.runtime.episode.rollout import Progress as Counters
+from harness.runtime.episode.rollout import RolloutConfig, execute, observe, start_episode
+from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 
 

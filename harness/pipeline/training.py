@@ -1,0 +1,59 @@
+"""The train phase of a run: a method that learns is trained on training seeds before the
+protocol, through the run's executor, and the models it makes go to every evaluation
+worker through its config. A resumed run (or a trial session) reuses what was trained."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from harness.kernel.catalog import METHODS
+from harness.pipeline.plan import Plan
+from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.execution.worker import WorkerSpec
+from harness.runtime.records.progress import job_label, tracked
+from harness.runtime.records.tracking import Tracker
+
+
+def _tracked_jobs(plan: Plan, spec: WorkerSpec, jobs: list, bar: bool, echo):
+    """A method's training jobs on the run's executor, with their progress in the log."""
+    return tracked(plan.execute(spec, jobs),
+                   f"training {plan.worker.method}: {job_label(jobs)}", len(jobs), "jobs",
+                   bar=bar, echo=echo)
+
+
+def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
+                 parent: str, echo) -> tuple[Plan, dict[str, float], dict[str, dict]]:
+    """Train a learning method on training seeds before the protocol; the models it makes
+    go to every evaluation worker through its config. A resumed run reuses them."""
+    done = run_dir / "train" / "report.json"
+    if done.exists():
+        report = json.loads(done.read_text())
+        echo(f"reusing the trained {plan.worker.method} in {done.parent}")
+    else:
+        method = METHODS.get(plan.worker.method)(**plan.worker.method_config)
+        rollouts = replace(plan.worker, method=None, method_config={})  # base and sim only
+        bar = cfg.get("progress_bar", True)
+        ctx = TrainContext(
+            sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
+            rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
+            work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
+            run=lambda jobs: _tracked_jobs(plan, rollouts, list(jobs), bar, echo),
+            base=plan.worker.base, base_config=plan.worker.base_config,
+            realism=plan.worker.realism,
+            log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
+            log_curve=lambda name, values: tracker.log_curve(parent, name, values),
+            log_artifact=lambda p, where=None: tracker.log_path(parent, p, where),
+            log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest))
+        echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
+        updates = method.learn(ctx)
+        report = {"updates": updates, "report": getattr(method, "report", {})}
+        done.parent.mkdir(parents=True, exist_ok=True)
+        done.write_text(json.dumps(report, indent=2, default=float))
+        tracker.client.log_artifact(parent, str(done))
+    config = {**plan.worker.method_config, **report["updates"]}
+    timing = dict(report["report"].get("timing", {}))
+    diagnostics = {t: r["held_out"] for t, r in report["report"].items()
+                   if isinstance(r, dict) and "held_out" in r}
+    return replace(plan, worker=replace(plan.worker, method_config=config)), timing, diagnostics

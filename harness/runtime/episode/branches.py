@@ -1,0 +1,289 @@
+"""Restored-state branch groups: the outcome evidence EGM and RAM learn from.
+
+A group starts from a rollout of the frozen base on a *training* seed: at a decision point
+the full state is saved - the engine, the gel's springs, the task's episode record and the
+base policy's own state. Decision points are the rollout's contact events
+(harness.runtime.episode.events: the hand-over grasp, touch onset or loss, shear, load), several per
+rollout, drawn from the seed's own stream - the moments where ViTaR decides at deployment
+too; the older rule, `touching`, draws among the steps where both pads touch. For
+every choice (the base, then each residual) the state is restored and checked, the choice
+is applied to every action of one chunk (residual d added to the base's action), then the
+base continues for up to 30 chunks, the branch capped at 70 chunks and at the task's
+horizon. Each branch records outcome, progress, safety, marker-based contact retention and
+the restoration check. Groups are plain data: saved, logged and reused without re-collection.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import PADS, Observation
+from harness.runtime.episode.base_api import BasePolicy
+from harness.runtime.episode.events import ContactEvents, EventConfig
+from harness.runtime.episode.rollout import Progress, RolloutConfig, execute, observe, start_episode
+from harness.tactile.descriptors import M_NAMES
+from harness.tasks.base import Task, task_rng
+
+ACTIVE = [M_NAMES.index(f"{pad}/active") for pad in PADS]
+DECISION_RULES = ("contact_events", "touching")
+
+
+@dataclass(frozen=True)
+class GroupSpec:
+    """The restored-state groups of one training rollout: `decisions` decision points of
+    the base's run on `seed`, one group each (fewer if the run has fewer points)."""
+
+    task: str
+    index: int  # the rollout's index; its groups are index * decisions + j
+    seed: int  # a training seed
+    residuals: tuple[tuple[float, ...], ...]  # (K, 7) deltas d(u)
+    intervention_chunks: int = 1
+    continuation_chunks: int = 30
+    max_chunks: int = 70
+    decisions: int = 1
+    rule: str = "touching"
+    events: EventConfig = EventConfig()
+
+    def __post_init__(self) -> None:
+        if self.rule not in DECISION_RULES:
+            raise ValueError(f"decision rule {self.rule!r} is not one of: "
+                             f"{', '.join(DECISION_RULES)}")
+
+
+@dataclass
+class Decision:
+    """What a method may see at the decision point (decision-time observations only)."""
+
+    step: int  # policy steps since the hand-over
+    horizon: int
+    m: list[float]
+    z: list[float]
+    proprio: list[float]
+    base_chunk: list[list[float]]  # the base's chunk at the decision
+    gripper_command: float
+    event: str = "touching"  # what made it a decision point
+
+
+@dataclass
+class Branch:
+    choice: int  # 0 = base, k = residual k - 1
+    success: bool
+    progress: float
+    unsafe: bool
+    stop_reason: str
+    steps: int
+    retention: float  # fraction of branch steps with markers active on both pads
+    restore_error: float
+    contact_match: bool
+
+
+@dataclass
+class BranchGroup:
+    task: str
+    index: int
+    seed: int
+    decision: Decision
+    branches: list[Branch] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "BranchGroup":
+        return BranchGroup(d["task"], d["index"], d["seed"], Decision(**d["decision"]),
+                           [Branch(**b) for b in d["branches"]])
+
+
+def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
+    return tuple(tuple(sorted({c.body for c in sim.contacts(pad)})) for pad in PADS)
+
+
+def follow_base(sim: SimAdapter, task: Task, ep, base: BasePolicy, cfg: RolloutConfig,
+                limit: int,
+                before_step: Callable[[int, Observation, np.ndarray], None] | None = None
+                ) -> Progress:
+    """Execute the base's first action per decision until `limit` steps or a stop;
+    before_step(step, obs, chunk) sees each decision before its action runs."""
+    progress, stop = Progress(), None
+    while progress.steps < limit and stop is None:
+        obs = observe(sim, task, ep)
+        chunk = np.asarray(base.act(obs), dtype=float)
+        if before_step is not None:
+            before_step(progress.steps, obs, chunk)
+        stop = execute(sim, task, ep, chunk[0], cfg, progress)
+    return progress
+
+
+def base_chunks(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
+                cfg: RolloutConfig) -> list[tuple[list[list[float]], float]]:
+    """(chunk, gripper command when it was made) for every decision of a base run."""
+    ep = start_episode(sim, task, base, seed, cfg)
+    out: list[tuple[list[list[float]], float]] = []
+    follow_base(sim, task, ep, base, cfg, task.horizon,
+                lambda _step, _obs, chunk: out.append((chunk.tolist(), float(sim.gripper_command))))
+    return out
+
+
+def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                    cfg: RolloutConfig) -> list[tuple[int, str]]:
+    """The (step, event) decision points of the base's run on spec.seed, up to
+    spec.decisions of them, drawn from the seed's own stream, in step order."""
+    ep = start_episode(sim, task, base, spec.seed, cfg)
+    eligible: list[tuple[int, str]] = []
+    events = ContactEvents(spec.events, task.decision_events)
+
+    def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
+        if spec.rule == "contact_events":
+            kind = events.update(lambda: obs.tactile.m)
+            if kind:
+                eligible.append((step, kind))
+            return
+        touch = _touching(sim)
+        if set(touch[0]) & set(touch[1]):
+            eligible.append((step, "touching"))
+
+    progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, note)
+    candidates = eligible or [(s, "any") for s in range(max(1, progress.steps))]
+    rng = task_rng(task.name, spec.seed, "decision")
+    if spec.decisions == 1:  # one draw, as the rule has always made it
+        return [candidates[int(rng.choice(len(candidates)))]]
+    picked = rng.choice(len(candidates), size=min(spec.decisions, len(candidates)),
+                        replace=False)
+    return [candidates[i] for i in sorted(picked)]
+
+
+def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                   cfg: RolloutConfig) -> list[BranchGroup]:
+    return [collect_group(sim, task, base, spec, cfg, step, kind, spec.index * spec.decisions + j)
+            for j, (step, kind) in enumerate(decision_points(sim, task, base, spec, cfg))]
+
+
+def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                  cfg: RolloutConfig, step: int, event: str, index: int) -> BranchGroup:
+    """The group at `step` of the base's run on spec.seed: every choice from one state."""
+    with DecisionState(sim, task, base, spec, cfg, step, event) as state:
+        group = BranchGroup(task.name, index, spec.seed, state.decision)
+        for k, delta in enumerate(state.choices(spec.residuals)):
+            group.branches.append(state.branch(k, delta))
+    return group
+
+
+def repeat_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                 cfg: RolloutConfig, decision: Decision, index: int, repeats: int
+                 ) -> list[BranchGroup]:
+    """The group at a recorded decision, collected `repeats` times from the same restored
+    state: repeat r under noise stream r (0: the streams it was collected with), its
+    branches in an order drawn for (group, r) - the stability protocol's repetitions."""
+    with DecisionState(sim, task, base, spec, cfg, decision.step, decision.event) as state:
+        return state.repeated(state.choices(spec.residuals), repeats, "repeat", index)
+
+
+class DecisionState:
+    """A decision point of the base's run on spec.seed, held restorable: `branch` runs one
+    choice from it (restored and checked first), as often as asked. Used as a context
+    manager, so the snapshot and the base's forks are released."""
+
+    def __init__(self, sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                 cfg: RolloutConfig, step: int, event: str) -> None:
+        self.sim, self.task, self.spec, self.cfg = sim, task, spec, cfg
+        ep = start_episode(sim, task, base, spec.seed, cfg)
+        self.steps = follow_base(sim, task, ep, base, cfg, step).steps
+        self.obs = observe(sim, task, ep)
+        self._saved = _fork(ep, base)  # episode and base state, restored with the engine
+        probe = base.fork()  # forks are closed after use: a remote base's are server sessions
+        self.decision = Decision(self.steps, task.horizon, self.obs.tactile.m.tolist(),
+                                 self.obs.tactile.z.tolist(), self.obs.proprio().tolist(),
+                                 np.asarray(probe.act(self.obs), dtype=float).tolist(),
+                                 float(sim.gripper_command), event)
+        probe.close()
+        self._snap = sim.snapshot()
+        self._before, self._touch = sim.state().pose_vector(), _touching(sim)
+        self._budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
+
+    @staticmethod
+    def choices(residuals) -> list[np.ndarray]:
+        """The base (no residual) first, then each residual."""
+        return [np.zeros(7)] + [np.asarray(d, dtype=float) for d in residuals]
+
+    def branch(self, k: int, delta: np.ndarray) -> Branch:
+        """Choice k (0 = base): delta added to every action of the intervention chunks,
+        then the base continues."""
+        self.sim.restore(self._snap)
+        err = float(np.max(np.abs(self.sim.state().pose_vector() - self._before)))
+        ep_k, base_k = _fork(*self._saved)
+        try:
+            return _run_branch(self.sim, self.task, ep_k, base_k, k, delta, self.spec,
+                               self._budget, self.steps, self.cfg, err,
+                               _touching(self.sim) == self._touch)
+        finally:
+            base_k.close()
+
+    def repeated(self, deltas: list[np.ndarray], repeats: int, stream: str, index: int
+                 ) -> list[BranchGroup]:
+        """Every delta's branch, `repeats` times: repeat r under noise stream r (0: the
+        usual streams), its branches in an order drawn from `stream` for (index, r); a
+        group per repeat, branches in the deltas' order (choice k = delta k)."""
+        out = []
+        for r in range(repeats):
+            order = task_rng(self.task.name, self.spec.seed, stream, index,
+                             r).permutation(len(deltas))
+            with self.sim.noise(r):
+                ran = {int(k): self.branch(int(k), deltas[k]) for k in order}
+            out.append(BranchGroup(self.task.name, index, self.spec.seed, self.decision,
+                                   [ran[k] for k in range(len(deltas))]))
+        return out
+
+    def __enter__(self) -> "DecisionState":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self._saved[1].close()
+        self.sim.release(self._snap)
+
+
+def _fork(ep, base: BasePolicy) -> tuple[Any, BasePolicy]:
+    """Copies of the episode record and the base, sharing what they shared (the scripted
+    base holds the episode it started on)."""
+    memo: dict[int, Any] = {}
+    return copy.deepcopy(ep, memo), base.fork(memo)
+
+
+def _run_branch(sim, task, ep, base, k, delta, spec, budget, start_step, cfg, err, match
+                ) -> Branch:
+    progress, stop, held = Progress(), None, 0
+    limit = min(budget * cfg.chunk_size, task.horizon - start_step)
+    intervention = spec.intervention_chunks * cfg.chunk_size
+    while progress.steps < limit and stop is None:
+        obs = observe(sim, task, ep)
+        action = np.asarray(base.act(obs), dtype=float)[0]
+        if progress.steps < intervention:
+            action = action + delta
+        stop = execute(sim, task, ep, action, cfg, progress)
+        m = sim.tactile_reading().m
+        held += int(m[ACTIVE[0]] > 0 and m[ACTIVE[1]] > 0)
+    stop = stop or "horizon"
+    return Branch(k, stop == "success", float(task.progress(sim, ep)),
+                  stop not in ("success", "horizon"), stop, progress.steps,
+                  held / max(1, progress.steps), err, bool(match))
+
+
+def save_groups(groups: list[BranchGroup], path: Path, meta: dict[str, Any]) -> Path:
+    """One JSON file: the groups with the configuration and seeds that made them."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"meta": meta, "groups": [g.to_dict() for g in groups]}))
+    tmp.replace(path)
+    return path
+
+
+def load_groups(path: Path) -> tuple[list[BranchGroup], dict[str, Any]]:
+    raw = json.loads(Path(path).read_text())
+    return [BranchGroup.from_dict(g) for g in raw["groups"]], raw["meta"]

@@ -1,0 +1,90 @@
+"""The work a worker runs. A job is plain, picklable data that knows how to run itself on a
+worker (`run(ctx)`): episodes here, and whatever a method brings (ViTaR brings its branch
+collection), so a new method adds jobs without touching the workers or the executors."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from harness.kernel.sim import SimAdapter
+from harness.kernel.types import EpisodeRecord, Observation
+from harness.runtime.episode.base_api import BasePolicy
+from harness.runtime.episode.method_api import Method
+from harness.runtime.episode.rollout import RolloutConfig, run_episode
+from harness.tasks import TASKS
+from harness.tasks.base import Task
+
+
+@dataclass
+class WorkerContext:
+    """What a job may use: the worker's simulator, base, method (if it was built with one),
+    rollout limits, and the tasks by name."""
+
+    sim: SimAdapter
+    base: BasePolicy
+    method: Method | None
+    rollout: RolloutConfig
+    tasks: dict[str, Task]
+
+    def task(self, name: str) -> Task:
+        if name not in self.tasks:
+            self.tasks[name] = TASKS.get(name)()
+        return self.tasks[name]
+
+
+class Job(ABC):
+    """One unit of work; its result goes back to the process that submitted it."""
+
+    label: ClassVar[str] = "jobs"  # what a list of them is, for a progress line
+    # Tries on a fresh worker after a loss, whatever executor.retries says. A job whose
+    # loss has no record (training, branch collection) is a deterministic function of its
+    # inputs: one more try gives what the lost one would have, where the loss would stop
+    # the run. Jobs that record their loss (episodes) leave it to executor.retries.
+    retries_when_lost: ClassVar[int] = 1
+
+    @abstractmethod
+    def run(self, ctx: WorkerContext) -> Any: ...
+
+    def failed(self, reason: str) -> Any:
+        """The result of this job when its worker died or it ran out of time (`reason`
+        says which). A job whose loss cannot be recorded raises; an episode becomes an
+        `error` record, so a run loses only that episode."""
+        raise JobFailed(f"{type(self).__name__} {self!r}: {reason}")
+
+
+class JobFailed(RuntimeError):
+    """A job was lost (its worker died, or it exceeded its time) and has no record of that."""
+
+
+@dataclass(frozen=True)
+class EpisodeJob(Job):
+    """One evaluation episode of the worker's method on its base."""
+
+    label: ClassVar[str] = "episodes"
+
+    task: str
+    index: int
+    seed: int
+
+    def run(self, ctx: WorkerContext) -> EpisodeRecord:
+        return self.episode(ctx)
+
+    retries_when_lost: ClassVar[int] = 0  # a lost episode is an error record
+
+    def failed(self, reason: str) -> EpisodeRecord:
+        return EpisodeRecord(self.task, self.index, self.seed, False, unsafe=False,
+                             stop_reason="error", steps=0, progress=0.0, seconds=0.0,
+                             error=reason)
+
+    def episode(self, ctx: WorkerContext,
+                watch: Callable[[Observation], None] | None = None) -> EpisodeRecord:
+        """The episode on the worker; `watch` sees each decision's observation."""
+        if ctx.method is None:
+            raise RuntimeError("an episode job needs a worker built with a method")
+        rec = run_episode(ctx.sim, ctx.task(self.task), ctx.method, ctx.base, self.seed,
+                          ctx.rollout, watch=watch)
+        rec.index = self.index
+        return rec

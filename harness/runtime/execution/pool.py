@@ -1,0 +1,146 @@
+"""The scheduling every multi-worker executor shares: jobs handed to a pool of workers
+one at a time, results yielded as they finish, and what happens to a lost job.
+
+A worker that dies (a segfault, SIGKILL, the kernel's OOM killer) or a job that outlives
+`Faults.job_timeout_s` costs only that job: the worker is replaced, the job is run again
+`Faults.retries` times on a fresh one (at least `Job.retries_when_lost`: once for a job
+whose loss has no record), and then it is recorded as lost through
+`Job.failed` (an episode becomes an `error` record; other jobs raise JobFailed). An
+exception raised inside a job is the job's own business (an episode records it) and
+propagates, with the worker's traceback, as JobError.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from harness.runtime.execution.jobs import Job
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What a lost job gets: `retries` more tries on a fresh worker, and a wall-clock limit
+    per try, counted from when a built worker begins it (None: none; the serial executor
+    cannot stop a running job, processes and Ray can)."""
+
+    retries: int = 0
+    job_timeout_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.retries, int) or isinstance(self.retries, bool) \
+                or self.retries < 0:
+            raise ValueError(f"executor.retries must be an integer >= 0, got {self.retries!r}")
+        t = self.job_timeout_s
+        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or t <= 0):
+            raise ValueError(f"executor.job_timeout_s must be a positive number of seconds "
+                             f"or null, got {t!r}")
+
+
+class JobError(RuntimeError):
+    """A job raised inside its worker; the message carries the worker's traceback."""
+
+
+# What a pool reports of a busy worker: the job's result, the job's own exception (text),
+# the worker's death (reason), that the worker could not be built (text), or that it is
+# built and has begun its job (the job's time limit counts from then).
+DONE, RAISED, DIED, BROKEN, READY = "done", "raised", "died", "broken", "ready"
+# A worker killed while it was being built (SIGKILL, the OOM killer) has run nothing: it
+# is built again, and its job given to the new one, untried. Only a build that raises, or
+# a slot whose worker dies unbuilt this many times in a row, stops the run.
+UNBUILT = "unbuilt"
+UNBUILT_LIMIT = 2
+
+
+class Pool(ABC):
+    """Worker i of n, each built once from the spec and given one job at a time."""
+
+    @abstractmethod
+    def start(self, i: int) -> None:
+        """(Re)start worker i: a fresh one, built from the spec."""
+
+    @abstractmethod
+    def give(self, i: int, job: Job) -> None: ...
+
+    @abstractmethod
+    def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
+        """(worker, DONE | RAISED | DIED | BROKEN | UNBUILT | READY, payload) for busy workers
+        that have news, after at most `timeout` seconds ([] when none has)."""
+
+    @abstractmethod
+    def kill(self, i: int) -> None: ...
+
+    @abstractmethod
+    def close(self, i: int) -> None:
+        """Stop an idle worker cleanly (its engine and base are closed)."""
+
+
+def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iterator[Any]:
+    """Jobs over a pool's workers, results as they finish; a lost job (its worker died or
+    it ran out of time) is retried on a fresh worker, then recorded by Job.failed."""
+    todo: deque[tuple[Job, int]] = deque((j, 0) for j in jobs)
+    n = min(workers, len(todo))
+    held: list[tuple[Job, int, float] | None] = [None] * n  # (job, tries, started)
+    unbuilt = [0] * n  # deaths before READY in a row, per slot
+    started = []
+    try:
+        for i in range(n):
+            pool.start(i)
+            started.append(i)
+        while todo or any(held):
+            for i in range(n):
+                if held[i] is None and todo:
+                    job, tries = todo.popleft()
+                    pool.give(i, job)
+                    held[i] = (job, tries, time.monotonic())
+            busy = [i for i in range(n) if held[i] is not None]
+            timeout = None
+            if faults.job_timeout_s is not None:
+                first = min(held[i][2] for i in busy)
+                timeout = max(0.0, first + faults.job_timeout_s - time.monotonic())
+            news = pool.wait(busy, timeout)
+            if not news and faults.job_timeout_s is not None:
+                news = [(i, DIED, f"timed out after {faults.job_timeout_s:g} s") for i in busy
+                        if time.monotonic() - held[i][2] >= faults.job_timeout_s]
+            for i, kind, payload in news:
+                job, tries, _ = held[i]
+                if kind == READY:  # its build does not count against the job's time
+                    held[i], unbuilt[i] = (job, tries, time.monotonic()), 0
+                    continue
+                held[i] = None
+                if kind == BROKEN:
+                    raise JobError(f"a worker could not start: {payload}")
+                if kind == UNBUILT:
+                    unbuilt[i] += 1
+                    if unbuilt[i] >= UNBUILT_LIMIT:
+                        raise JobError(f"a worker could not start: {payload} "
+                                       f"({unbuilt[i]} times in a row)")
+                    print(f"worker {i}: {payload}; building it again", file=sys.stderr,
+                          flush=True)
+                    pool.kill(i)
+                    pool.start(i)
+                    todo.appendleft((job, tries))  # it never started: not a try
+                    continue
+                if kind == RAISED:
+                    raise JobError(f"{type(job).__name__} {job!r} raised in its worker: "
+                                   f"{payload}")
+                if kind == DONE:
+                    yield payload
+                    continue
+                pool.kill(i)
+                pool.start(i)  # a fresh worker for what is left
+                if tries < max(faults.retries, job.retries_when_lost):
+                    todo.appendleft((job, tries + 1))
+                else:
+                    yield job.failed(f"{payload}; tried {tries + 1} time(s)")
+    finally:
+        for i in started:
+            if held[i] is not None:
+                pool.kill(i)
+            else:
+                pool.close(i)
