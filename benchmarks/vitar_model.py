@@ -35,4 +35,6 @@ def vitar_spec(run: Path, sim: str = "pybullet") -> WorkerSpec:
 
 
 def trained_tasks(run: Path) -> list[str]:
-    return list(json.loads((run / "run.json").read_text())["config"]["tasks"])
+    """The tasks a run trained on: its tasks=, or its suite's (tasks=null)."""
+    config = json.loads((run / "run.json").read_text())["config"]
+    return list(config["tasks"] or config["suite"]["tasks"])

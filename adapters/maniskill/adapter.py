@@ -28,10 +28,11 @@ from adapters.maniskill.builder import (
     xyzw,
 )
 from adapters.maniskill.settings import ManiSkillSettings
+from harness.kernel.engine_hooks import Kinematics, RawContact
 from harness.kernel.geometry import Pose, quat_to_matrix
 from harness.kernel.robot import ARM_REST, pad_pose_from_ee
 from harness.kernel.scene import Scene
-from harness.kernel.sim import AdapterConfig, Kinematics, PadSensor, RawContact, SimAdapter
+from harness.kernel.sim import AdapterConfig, PadSensor, SimAdapter
 from harness.kernel.types import BodyState, RobotState, SimState
 
 

@@ -18,10 +18,11 @@ from adapters.pybullet import builder
 from adapters.pybullet.builder import FINGER_JOINTS, Built
 from adapters.pybullet.engine import pb
 from adapters.pybullet.settings import PyBulletSettings
+from harness.kernel.engine_hooks import Kinematics, RawContact
 from harness.kernel.geometry import Pose
 from harness.kernel.robot import ARM_EFFORT, ARM_REST, pad_pose_from_ee
 from harness.kernel.scene import Scene
-from harness.kernel.sim import AdapterConfig, Kinematics, PadSensor, RawContact, SimAdapter
+from harness.kernel.sim import AdapterConfig, PadSensor, SimAdapter
 from harness.kernel.types import BodyState, RobotState, SimState
 
 ARM_JOINTS = list(range(7))

@@ -20,10 +20,11 @@ from scipy.spatial.transform import Rotation
 from adapters.robosuite.model import VIEW_CAMERA, SceneModel, compose_robot
 from adapters.robosuite.settings import RobosuiteSettings
 from harness.kernel import scipy_rotation as sr
+from harness.kernel.engine_hooks import Kinematics, RawContact
 from harness.kernel.geometry import Pose
 from harness.kernel.robot import ARM_REST, pad_pose_from_ee
 from harness.kernel.scene import Scene
-from harness.kernel.sim import AdapterConfig, Kinematics, PadSensor, RawContact, SimAdapter
+from harness.kernel.sim import AdapterConfig, PadSensor, SimAdapter
 from harness.kernel.types import BodyState, RobotState, SimState
 
 

@@ -1,8 +1,9 @@
-"""The simulator contract: one small synchronous interface that the harness alone depends on.
+"""The simulator contract and its shared controller: one small synchronous interface that
+the harness alone depends on, implemented once.
 
-An adapter knows physics and nothing about tasks or methods. `SimAdapter` implements the
-contract once, as template methods over a few engine hooks, so the adapters agree by
-construction:
+An adapter knows physics and nothing about tasks or methods: it implements the engine hooks
+(harness.kernel.engine_hooks) and inherits `SimAdapter`, which implements the contract
+as template methods over them, so the adapters agree by construction:
 
 - the ``delta_ee`` action rule: translation and a world-frame rotation vector added to the
   *measured* end-effector pose (no target wind-up), gripper as an absolute opening, spread
@@ -22,14 +23,14 @@ tick and keeps its state in snapshots, without knowing the tactile model.
 from __future__ import annotations
 
 import time
-from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator
-from contextlib import AbstractContextManager, contextmanager
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
 import numpy as np
 
+from harness.kernel.engine_hooks import EngineHooks, Snapshot
 from harness.kernel.geometry import (
     Pose,
     apply_delta_rotation,
@@ -94,18 +95,6 @@ class AdapterConfig:
     engine: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class RawContact:
-    """A contact as an engine reports it, in the world frame, before pad conversion."""
-
-    body: str
-    point: np.ndarray
-    normal_out_of_pad: np.ndarray
-    penetration: float
-    normal_force: float
-    tangential_force: np.ndarray | None  # world (3,), force on the object by the pad
-
-
 @dataclass
 class StepClock:
     """Where an adapter's time goes while it is being timed (see SimAdapter.timed): its
@@ -116,14 +105,6 @@ class StepClock:
     steps: int = 0
     step_seconds: float = 0.0
     engine_seconds: float = 0.0
-
-
-class Snapshot:
-    """Opaque, process-local handle to a saved full state (engine + Python-side state)."""
-
-    def __init__(self, engine_state: Any, python_state: dict[str, Any]) -> None:
-        self.engine_state = engine_state
-        self.python_state = python_state
 
 
 class PadSensor(Protocol):
@@ -138,16 +119,9 @@ class PadSensor(Protocol):
     noise_stream: tuple[int, ...]
 
 
-# What an adapter's kinematics hook yields: q -> (grasp pose at q, its Jacobian, lazily).
-Kinematics = Callable[[np.ndarray], tuple[Pose, Callable[[], np.ndarray]]]
-
-
-class SimAdapter(ABC):
-    """Base class of every simulator adapter. Subclasses implement the engine hooks and
-    declare their engine settings dataclass as `settings`."""
-
-    name: str = "abstract"
-    settings: type | None = None  # the engine settings dataclass
+class SimAdapter(EngineHooks):
+    """The shared controller every simulator adapter inherits: the simulator contract the
+    harness uses, implemented once over the engine hooks (harness.kernel.engine_hooks)."""
 
     def __init__(self, config: AdapterConfig | None = None,
                  sensor: PadSensor | None = None) -> None:
@@ -183,62 +157,6 @@ class SimAdapter(ABC):
             raise ValueError(f"unknown {self.name} engine settings {unknown}; valid: "
                              f"{sorted(valid)}")
         return self.settings(**given)
-
-    # ----------------------------------------------------------------- engine hooks
-    @abstractmethod
-    def _build(self, scene: Scene) -> None:
-        """Reset the engine and build the robot and the scene."""
-
-    @abstractmethod
-    def _set_robot(self, arm_q: np.ndarray, opening: float) -> None:
-        """Teleport the arm joints and fingers (zero velocity)."""
-
-    @abstractmethod
-    def _kinematics(self) -> AbstractContextManager[Kinematics]:
-        """A context in which `at(q)` gives the grasp pose and Jacobian for arm joints q
-        (for IK: the engine's state is as before once the context ends)."""
-
-    @abstractmethod
-    def _arm_now(self) -> tuple[np.ndarray, Pose, np.ndarray]:
-        """The arm joints, the grasp pose and its world-aligned Jacobian (6 x 7), now."""
-
-    @abstractmethod
-    def _actuate(self, q_now: np.ndarray, q_target: np.ndarray) -> None:
-        """Set the arm's joint targets and step physics for one control period, running
-        the gripper servo (config.gripper) on every substep with self.gripper_command.
-        Each substep goes through self._substep(), which times it for the benchmarks."""
-
-    @abstractmethod
-    def _physics_step(self) -> None:
-        """One physics substep, nothing else. _actuate steps physics through _substep."""
-
-    @abstractmethod
-    def _raw_contacts(self, pad: str) -> list[RawContact]: ...
-
-    @abstractmethod
-    def _engine_snapshot(self) -> Any: ...
-
-    @abstractmethod
-    def _engine_restore(self, state: Any) -> None: ...
-
-    @abstractmethod
-    def _read_state(self) -> SimState:
-        """Read every pose, velocity and joint position from the engine."""
-
-    @abstractmethod
-    def _place_body(self, name: str, pose: Pose) -> None:
-        """Teleport a dynamic body (zero velocity); KeyError naming the valid bodies."""
-
-    @abstractmethod
-    def _render_view(self, eye: np.ndarray, target: np.ndarray, up: np.ndarray,
-                     fov_deg: float, width: int, height: int) -> np.ndarray:
-        """RGB uint8 (height, width, 3) from a camera at eye looking at target."""
-
-    def close(self) -> None:  # noqa: B027 - optional hook
-        """Release engine resources."""
-
-    def release(self, snapshot: Snapshot) -> None:  # noqa: B027 - optional hook
-        """Free a snapshot's engine-side memory."""
 
     def _invalidate(self) -> None:
         self._cache.clear()
@@ -509,5 +427,4 @@ class SimAdapter(ABC):
             self._prev_poses[f"pad:{pad}"] = pose
 
 
-__all__ = ["Actuation", "AdapterConfig", "Kinematics", "PadSensor", "RawContact", "SimAdapter",
-           "Snapshot", "StepClock"]
+__all__ = ["Actuation", "AdapterConfig", "PadSensor", "SimAdapter", "StepClock"]
