@@ -26,8 +26,8 @@ test: lint              ## what CI runs: every test
 test-fast: lint         ## the fast tier: everything but the every-simulator and CLI tests
 	$(PYTHON) -m pytest -q -m "not slow"
 
-bench: install          ## speed figures (benchmarks/run.py)
-	$(PYTHON) -m benchmarks.run
+bench: install          ## speed figures (benchmarks/speed.py)
+	$(PYTHON) -m benchmarks.speed
 
 ui: install             ## MLflow UI on the local store
 	harness ui

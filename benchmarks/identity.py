@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from benchmarks.run import SEED
+from benchmarks.speed import SEED
 from benchmarks.vitar_model import trained_tasks, vitar_spec
 from harness.kernel.catalog import SIMS
 from harness.runtime.execution.jobs import EpisodeJob

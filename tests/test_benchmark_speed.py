@@ -1,8 +1,8 @@
-"""The speed benchmark's measures count what they say (benchmarks/run.py)."""
+"""The speed benchmark's measures count what they say (benchmarks/speed.py)."""
 
-from benchmarks.run import TARGETS, harness_rates, targets_table
+from benchmarks.speed import TARGETS, harness_rates, targets_table
 from harness.bases.scripted import ScriptedReference
-from harness.checks.adapter import held_block_rates
+from harness.checks.adapter_checks import held_block_rates
 from harness.runtime.episode.rollout import run_episode
 from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS

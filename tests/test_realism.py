@@ -5,7 +5,7 @@ contract's template (harness/kernel/sim.py) and the tactile model."""
 import numpy as np
 import pytest
 
-from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene
+from harness.checks.adapter_checks import BLOCK_HALF, GRASP_DOWN, block_scene
 from harness.kernel.geometry import Pose
 from harness.kernel.realism import RealismProfile
 from harness.kernel.registry import UnknownName

@@ -1,6 +1,6 @@
 """robosuite 1.5 / MuJoCo adapter runtime (`sim=robosuite`): the engine hooks of the contract.
 
-Each episode compiles a fresh MjModel from model.py's MJCF, so an episode never depends on
+Each episode compiles a fresh MjModel from builder.py's MJCF, so an episode never depends on
 the one before. The arm runs the control law every adapter uses (a DLS step from the
 measured state, then a stiff joint PD with MuJoCo's own gravity and Coriolis compensation),
 not robosuite's OSC controller (README.md beside this file has the measured cost). So there
@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from adapters.robosuite.model import VIEW_CAMERA, SceneModel, compose_robot
+from adapters.robosuite.builder import VIEW_CAMERA, SceneModel, compose_robot
 from adapters.robosuite.settings import RobosuiteSettings
 from harness.kernel import scipy_rotation as sr
 from harness.kernel.engine_hooks import Kinematics, RawContact

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN
+from harness.checks.adapter_checks import BLOCK_HALF, GRASP_DOWN
 from harness.kernel.geometry import Pose, rotation_delta
 from harness.kernel.scene import Body, Box, Scene, Shape, TactileTexture
 from harness.kernel.sim import SimAdapter

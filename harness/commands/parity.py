@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from analysis.stats import wilson_interval
-from harness.checks.adapter import raw_steps_per_second, restore_error
+from harness.checks.adapter_checks import raw_steps_per_second, restore_error
 from harness.commandline.command import Command
 from harness.commandline.compose import check_names
 from harness.commandline.settings import PublishSettings, StoreSettings

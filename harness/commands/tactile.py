@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.checks import tactile as checks
+from harness.checks import tactile_checks as checks
 from harness.checks.probe import press_and_drag
 from harness.commandline.command import Command
 from harness.commandline.compose import check_names

@@ -37,8 +37,8 @@ from harness.commandline.compose import UsageError, check_names, compose
 from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import METHODS, SIMS
 from harness.kernel.types import EpisodeRecord
+from harness.pipeline.method_training import train_method
 from harness.pipeline.plan import plan_run
-from harness.pipeline.training import train_method
 from harness.runtime.episode.protocol import eval_seed, load_suite, suite_names
 from harness.runtime.execution.jobs import EpisodeJob
 from harness.runtime.execution.worker import Worker

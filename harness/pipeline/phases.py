@@ -27,10 +27,10 @@ from analysis.stats import matched_start, summarise
 from harness.commandline.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.pipeline.matched import log_matched_reference, matched_reference
+from harness.pipeline.method_training import train_method
 from harness.pipeline.plan import ConfigError, Plan, name_variant, plan_run
 from harness.pipeline.state import RunState, default_run_name, resolve_resume
 from harness.pipeline.summary import build_summary, parent_metrics, run_doc, run_tables
-from harness.pipeline.training import train_method
 from harness.pipeline.videos import record_videos
 from harness.runtime.records.journal import Journal
 from harness.runtime.records.outbox import OUTBOX, pending

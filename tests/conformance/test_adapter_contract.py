@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN, block_scene, grasp_block, restore_error
+from harness.checks.adapter_checks import (
+    BLOCK_HALF,
+    GRASP_DOWN,
+    block_scene,
+    grasp_block,
+    restore_error,
+)
 from harness.kernel.catalog import SIMS
 from harness.kernel.geometry import Pose, rotation_distance
 from harness.kernel.types import GRIPPER_MAX

@@ -1,14 +1,14 @@
 """The tactile model wired into every adapter: readings on both pads, mirrored pads,
 restore, and the same press-and-drag giving the same descriptors in every simulator
-within the tolerances of harness/checks/tactile.py."""
+within the tolerances of harness/checks/tactile_checks.py."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from harness.checks import tactile as checks
-from harness.checks.adapter import grasp_block
+from harness.checks import tactile_checks as checks
+from harness.checks.adapter_checks import grasp_block
 from harness.checks.probe import press_and_drag
 from harness.commandline.compose import UsageError, compose_command
 from harness.kernel.catalog import SIMS

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.checks.tactile import held_out_accuracy
+from harness.checks.tactile_checks import held_out_accuracy
 from harness.kernel.geometry import Pose
 from harness.kernel.scene import Body, Cylinder, Scene, Shape, Sphere, TactileTexture
 from harness.kernel.types import ContactPatch

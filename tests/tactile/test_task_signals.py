@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from harness.bases.scripted import ScriptedReference
-from harness.checks.tactile import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
+from harness.checks.tactile_checks import SHEAR_ONSET_MM, coherent_shift_mm, held_out_accuracy
 from harness.kernel.types import PADS
 from harness.runtime.episode.protocol import load_realism
 from harness.runtime.episode.rollout import Progress as Counters

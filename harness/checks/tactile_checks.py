@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.checks.adapter import BLOCK_HALF, GRASP_DOWN
+from harness.checks.adapter_checks import BLOCK_HALF, GRASP_DOWN
 from harness.checks.probe import ProbeFrames, press_and_drag, probe_scene
 from harness.kernel.geometry import Pose
 from harness.kernel.scene import TactileTexture

@@ -1,9 +1,9 @@
 """Speed benchmarks. One command, prints the figures and the targets they are held to:
 
-    python -m benchmarks.run            # or: make bench
-    python -m benchmarks.run --episodes 40 --json bench.json --sims pybullet maniskill
-    python -m benchmarks.run --vitar-run runs/<a vitar run>   # instead of a smoke-trained one
-    python -m benchmarks.run --publish docs/results/speed.md   # ... and the stamped table
+    python -m benchmarks.speed            # or: make bench
+    python -m benchmarks.speed --episodes 40 --json bench.json --sims pybullet maniskill
+    python -m benchmarks.speed --vitar-run runs/<a vitar run>   # instead of a smoke-trained one
+    python -m benchmarks.speed --publish docs/results/speed.md   # ... and the stamped table
 
 Per adapter, at 20 Hz control, every rate counted on the same steps it is compared with:
   adapter  the adapter's delta_ee step holding a block (IK, joint targets, the gripper
@@ -35,8 +35,8 @@ from threadpoolctl import threadpool_limits
 
 from benchmarks.vitar_model import train_smoke_vitar, trained_tasks, vitar_spec
 from harness.bases.scripted import ScriptedReference
-from harness.checks.adapter import held_block_rates
-from harness.checks.tactile import tactile_cost_ms
+from harness.checks.adapter_checks import held_block_rates
+from harness.checks.tactile_checks import tactile_cost_ms
 from harness.commandline.publish import publish
 from harness.kernel.catalog import SIMS
 from harness.runtime.episode.protocol import eval_seed
