@@ -1,2 +1,3 @@
-"""The commands, on top of everything: `harness run|trials|parity|gallery|tactile|ablations|
-list|config|ui` (cli.py dispatches; config.py composes every command's config with Hydra)."""
+"""The commands: each module here is `harness <its name>` (underscores as hyphens), found by
+name (harness.commandline.discovery) and declaring COMMAND. A module here is a command;
+what two commands share lives below them (harness.pipeline, harness.commandline)."""
