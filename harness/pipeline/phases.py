@@ -128,7 +128,7 @@ class Run:
         bar = Progress(f"evaluating {self.plan.worker.method}", len(self.wanted),
                        len(self.wanted) - len(todo), bar=cfg.get("progress_bar", True),
                        echo=echo, detail=per_task)
-        since = lambda: earlier_s + time.perf_counter() - t0  # noqa: E731
+        since = lambda: earlier_s + time.perf_counter() - t0  # this session and the earlier ones
         try:
             self._log_finished_tasks(bar, since)
             for rec in self.plan.execute(self.plan.worker, todo):
