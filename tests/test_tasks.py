@@ -6,8 +6,11 @@ import pytest
 
 from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import SIMS
+from harness.kernel.geometry import Pose, norm
+from harness.kernel.robot import IK_TOLERANCE, IKError, pose_error_vector
+from harness.kernel.types import GRIPPER_MAX
 from harness.runtime.episode.expert import ScriptedExpert
-from harness.runtime.episode.protocol import load_realism, realism_of_task
+from harness.runtime.episode.protocol import eval_seed, load_realism, realism_of_task
 from harness.runtime.episode.rollout import RolloutConfig, observe, run_episode, start_episode
 from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
@@ -99,3 +102,46 @@ def test_every_task_is_in_a_suite():
     listed = {t for s in suite_names() for t in load_suite(s).tasks}
     assert listed == set(TASK_NAMES)
     assert len(load_suite("univtac").tasks) == 7 and len(load_suite("physical").tasks) == 3
+
+
+# What the engine reads back of the grasp frame after a reset: the IK solves to
+# IK_TOLERANCE in the adapter's own kinematics, and PhysX stores poses in float32 (read
+# back within 1.6e-6 here; PyBullet 2.6e-7, MuJoCo 2e-8).
+ENGINE_READ_TOLERANCE = 1e-5
+
+
+@pytest.mark.parametrize("sim_name,task_name", CELLS)
+def test_every_reset_reaches_its_grasp_pose(sim_for, sim_name, task_name, monkeypatch):
+    """The reset IK meets its stated tolerance at every task's start, in every simulator,
+    in the adapter's kinematics; and the engine's own reading of the grasp frame after the
+    reset agrees with the pose asked."""
+    import harness.kernel.sim as sim_module
+
+    sim = sim_for(sim_name, task_name)
+    solved, read = [], []
+    reset_ik, reset_robot = sim_module.reset_ik, type(sim).reset_robot
+
+    def checked_ik(at, target):
+        q, iterations = reset_ik(at, target)
+        solved.append(norm(pose_error_vector(target, at(q)[0])))
+        return q, iterations
+
+    def measured(self, ee_pose, opening=GRIPPER_MAX):
+        reset_robot(self, ee_pose, opening)
+        read.append(norm(pose_error_vector(ee_pose, self.state().robot.ee_pose)))
+
+    monkeypatch.setattr(sim_module, "reset_ik", checked_ik)
+    monkeypatch.setattr(type(sim), "reset_robot", measured)
+    task = TASKS.get(task_name)()
+    for i in range(3):
+        task.reset(sim, eval_seed(0, i))
+    assert len(solved) == len(read) == 3
+    assert max(solved) < IK_TOLERANCE, solved
+    assert max(read) < ENGINE_READ_TOLERANCE, read
+
+
+def test_an_unreachable_start_fails_the_reset_naming_it(sim_for):
+    sim = sim_for("pybullet", "lift_can")
+    with pytest.raises(IKError, match=r"did not reach the grasp pose p=\[1.5, 0.0, 0.3\].*"
+                                      r"within 1e-06: residual"):
+        sim.reset_robot(Pose([1.5, 0.0, 0.3], [0.0, 1.0, 0.0, 0.0]))

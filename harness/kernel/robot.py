@@ -93,6 +93,59 @@ def dls_joint_step(jac: np.ndarray, err: np.ndarray, q: np.ndarray,
     return pinv @ err + null
 
 
+# The reset IK: every reset reaches the grasp pose within this 6D pose error (m and rad,
+# one norm), or fails. 1e-6 is above every engine's own precision (PyBullet's forward
+# kinematics floor at ~4e-7, PhysX/pinocchio ~1e-7, MuJoCo ~1e-9) and far below anything
+# a contact sees.
+IK_TOLERANCE = 1e-6
+IK_MAX_ITERATIONS = 50
+IK_MAX_STEP = 0.5  # rad: a longer joint step is scaled down (far from the solution only)
+
+
+class IKError(ValueError):
+    """A reset whose grasp pose the arm cannot reach within IK_TOLERANCE."""
+
+
+def reset_ik(at, target: Pose, tol: float = IK_TOLERANCE,
+             max_iterations: int = IK_MAX_ITERATIONS) -> tuple[np.ndarray, int]:
+    """The joint positions closest to ARM_REST (in the joint metric) that put the grasp
+    frame at `target`: min |q - rest|^2 subject to FK(q) = target, and the iterations it
+    took. `at(q)` gives the grasp pose at q and its Jacobian (an adapter's kinematics hook).
+
+    Newton steps on the pose error, each with the full null-space projection of the pull to
+    the rest posture: near the solution both the pose error and the null-space residual
+    vanish quadratically, so it meets its tolerance in about 8 iterations from the rest
+    posture. (The per-step drive's law, dls_joint_step, pulls at gain 0.05 under damping:
+    as an IK it plateaus 1-5e-5 from the pose and drifts in the null space for hundreds of
+    iterations.) Raises IKError, naming the pose and the residual, if the tolerance is not
+    met (an unreachable pose, or one that needs a joint past its limit)."""
+    q = ARM_REST.copy()
+    residual = float("inf")
+    for i in range(max_iterations):
+        ee, jacobian = at(q)
+        err = pose_error_vector(target, ee)
+        residual = float(np.sqrt(err @ err))
+        jac = jacobian()
+        pinv = jac.T @ np.linalg.inv(jac @ jac.T)
+        null = (_EYE7 - pinv @ jac) @ (ARM_REST - q)
+        if residual < tol and float(np.sqrt(null @ null)) < tol:
+            return q, i
+        step = pinv @ err + null
+        length = float(np.sqrt(step @ step))
+        if length > IK_MAX_STEP:
+            step *= IK_MAX_STEP / length
+        q = np.clip(q + step, ARM_LOWER, ARM_UPPER)
+    ee, _ = at(q)
+    err = pose_error_vector(target, ee)
+    residual = float(np.sqrt(err @ err))
+    if residual < tol:  # the pose is reached; the posture is as close to rest as it got
+        return q, max_iterations
+    raise IKError(f"the reset IK did not reach the grasp pose p={np.round(target.p, 4).tolist()} "
+                  f"q={np.round(target.q, 4).tolist()} within {tol:g}: residual {residual:.2e} "
+                  f"after {max_iterations} iterations (out of reach, or past a joint limit; "
+                  f"q={np.round(q, 3).tolist()})")
+
+
 def arm_step_towards(target: Pose, current: Pose, jac: np.ndarray, q: np.ndarray
                      ) -> np.ndarray:
     """Joint positions one DLS step from q towards target, inside the joint limits."""

@@ -34,19 +34,14 @@ from harness.kernel.engine_hooks import EngineHooks, Snapshot
 from harness.kernel.geometry import (
     Pose,
     apply_delta_rotation,
-    norm,
     quat_conj,
     quat_mul,
     quat_to_rotvec,
 )
 from harness.kernel.robot import (
-    ARM_LOWER,
-    ARM_REST,
-    ARM_UPPER,
     GripperModel,
     arm_step_towards,
-    dls_joint_step,
-    pose_error_vector,
+    reset_ik,
     validate_action,
 )
 from harness.kernel.scene import Scene
@@ -163,16 +158,11 @@ class SimAdapter(EngineHooks):
 
     # -------------------------------------------------------------- arm control
     def ik(self, ee_pose: Pose) -> np.ndarray:
-        """Arm joint positions that put the grasp frame at ee_pose, iterated from the rest
-        pose (only for resets: the engine's state is untouched afterwards)."""
-        q = ARM_REST.copy()
+        """Arm joint positions that put the grasp frame at ee_pose within IK_TOLERANCE, the
+        ones closest to the rest posture (robot.reset_ik; only for resets: the engine's
+        state is untouched afterwards). IKError if the pose cannot be reached."""
         with self._kinematics() as at:
-            for _ in range(100):
-                ee, jacobian = at(q)
-                err = pose_error_vector(ee_pose, ee)
-                if norm(err) < 1e-7:
-                    break
-                q = np.clip(q + dls_joint_step(jacobian(), err, q), ARM_LOWER, ARM_UPPER)
+            q, _ = reset_ik(at, ee_pose)
         self._invalidate()
         return q
 
