@@ -3,8 +3,8 @@ are GelSight-Mini-sized gels, a compliant finger servo, and the one arm-control 
 
 Everything an engine does not decide for itself lives here, so the adapters agree by
 construction: pad geometry and pad frames, the gripper servo, the Panda's joint limits and
-rest posture, and the damped-least-squares step that turns a grasp-pose error into joint
-targets (used by every adapter's IK and by its per-step drive).
+rest posture, the damped-least-squares step that turns a grasp-pose error into joint
+targets (every adapter's per-step drive), and the reset IK.
 """
 
 from __future__ import annotations

@@ -8,8 +8,9 @@ as template methods over them, so the adapters agree by construction:
 - the ``delta_ee`` action rule: translation and a world-frame rotation vector added to the
   *measured* end-effector pose (no target wind-up), gripper as an absolute opening, spread
   over the realism profile's ticks with its latency;
-- the arm-control law (harness.kernel.robot): IK from the rest pose and the per-step drive
-  are one damped-least-squares loop; an engine supplies the kinematics and the actuation;
+- the arm-control law (harness.kernel.robot): one damped-least-squares step per control
+  period, and a reset IK solved to a stated tolerance; an engine supplies the kinematics
+  and the actuation;
 - tangential motion of an object relative to a pad, from poses by finite differences
   (never from an engine's reported velocities), and the per-body contact patches;
 - the cameras' views (head from the scene, wrist from the grasp frame);
