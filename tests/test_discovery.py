@@ -103,3 +103,18 @@ def test_two_commands_of_one_name_are_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(vitar_commands, "__path__", [*vitar_commands.__path__, str(tmp_path)])
     with pytest.raises(ValueError, match="command 'sync' is declared twice"):
         discovery.command_modules()
+
+
+def test_listing_what_can_be_named_imports_no_engine_and_no_torch():
+    """`harness list` (and so every command's start) discovers sims, methods, bases and
+    commands without importing an engine, torch or MLflow: shared helpers are not entries
+    (a package's HELPERS)."""
+    import subprocess
+
+    code = ("import contextlib, io, sys; from harness.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()): main(['list'])\n"
+            "print(sorted(m for m in ('pybullet', 'sapien', 'mujoco', 'robosuite', 'torch', "
+            "'mlflow') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -5,8 +5,9 @@ registry), and so that a lower layer can name an implementation in a higher one 
 importing it. A registry may be filled by *discovery*: on first use it imports every module
 of a package (light modules: an adapter package's `__init__` registers its adapter as a
 string and its settings dataclass, never the engine), and those modules register
-themselves. Adding a simulator, a method or a task is then one package or file, with no
-central list to edit.
+themselves; a package's `HELPERS` names its modules that are shared code, not entries.
+Adding a simulator, a method or a task is then one package or file, with no central list
+to edit.
 
 An entry may carry its settings dataclass: the single source of its defaults, from which the
 commands build the Hydra config group of that kind. An unknown name raises UnknownName,
@@ -85,8 +86,9 @@ class Registry:
             return
         self._discovered = True
         package = importlib.import_module(self._discover)
+        helpers = set(getattr(package, "HELPERS", ()))  # shared code, not entries
         for info in pkgutil.iter_modules(package.__path__):
-            if info.name.startswith("_"):
+            if info.name.startswith("_") or info.name in helpers:
                 continue
             try:
                 importlib.import_module(f"{self._discover}.{info.name}")
