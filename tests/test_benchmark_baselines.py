@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -18,6 +20,7 @@ def baselines(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           env=env, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_two_tiny_baselines_run_share_the_demos_and_publish_their_times(tmp_path):
     out = tmp_path / "out"
     res = baselines(f"output_dir={out}", "protocol=smoke", "tasks=[lift_can]", "episodes=2",

@@ -43,13 +43,25 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
                                       "of seconds, got -1.0"),
     ("realism.latency_s=-1", "realism latency_s must be >= 0, got -1.0"),
 ])
-def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, override, needle):
+def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, monkeypatch, capsys,
+                                                           override, needle):
+    from harness.cli import main  # in-process: the same path, without a Python start each
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     out = tmp_path / "out"
-    res = harness("run", *override.split(), f"output_dir={out}", cwd=tmp_path)
-    assert res.returncode == 2, res.stderr
-    assert needle in res.stderr
+    assert main(["run", *override.split(), f"output_dir={out}"]) == 2
+    assert needle in capsys.readouterr().err
     assert not out.exists(), "a rejected run must not create its output folder or store"
     assert not (tmp_path / "mlruns").exists()
+
+
+def test_a_bad_value_exits_2_from_the_command_line_itself(tmp_path):
+    out = tmp_path / "out"
+    res = harness("run", "suite=univtak", f"output_dir={out}", cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert "unknown suite 'univtak'; valid: nightly, physical, univtac" in res.stderr
+    assert not out.exists() and not (tmp_path / "mlruns").exists()
 
 
 def test_unknown_command_lists_commands(tmp_path):

@@ -43,6 +43,7 @@ def test_the_tactile_token_holds_the_history_oldest_first_padded_with_the_first_
     assert tokens(d, ACTConfig(tactile=True))["tactile"].shape == (3, 66)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cfg", [ACTConfig(steps=100, dropout=0.0),
                                  TactileVLAConfig(steps=100, dropout=0.0)])
 def test_training_fits_a_learnable_mapping(cfg):

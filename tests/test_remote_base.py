@@ -98,6 +98,7 @@ def outcome(rec) -> tuple:
 
 
 # ------------------------------------------------------------------ the real server
+@pytest.mark.slow
 def test_served_episodes_are_bit_identical_to_in_process_ones(server, sim):
     remote = RemoteBase(url=server)
     try:
@@ -335,11 +336,11 @@ def test_serve_base_refuses_bad_values_before_serving(capsys):
     assert "port must be in [0, 65535]" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def open_sessions(url: str) -> int:
     return HttpJson(RemoteSettings(url=url)).get("/health")["sessions"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", ["serial", "processes"])
 def test_harness_run_with_base_remote_exits_0_and_closes_its_sessions(server, tmp_path,
                                                                      executor):
