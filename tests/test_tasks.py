@@ -81,11 +81,16 @@ def test_judges_are_in_range_at_the_hand_over(sim_for, sim_name, task_name):
 @pytest.mark.parametrize("sim_name,task_name", CELLS)
 @pytest.mark.slow
 def test_reference_fails_somewhere_and_succeeds_somewhere(sim_for, sim_name, task_name):
-    """The reference must be neither hopeless nor perfect on a handful of seeds
-    (the 100-seed figures are in the README; this guards against a collapse)."""
+    """The reference must be neither hopeless nor perfect (the 100-seed figures are in
+    docs/results/; this guards against a collapse): seeds run until it has both failed and
+    succeeded, up to 64 (a task it solves one time in ten fails all 64 with p = 0.001)."""
     sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
-    outcomes = [run_episode(sim, task, FrozenReference(), ScriptedReference(),
-                            1_000_000 + i).success for i in range(16)]
+    outcomes: list[bool] = []
+    for i in range(64):
+        outcomes.append(run_episode(sim, task, FrozenReference(), ScriptedReference(),
+                                    1_000_000 + i).success)
+        if any(outcomes) and not all(outcomes):
+            break
     assert any(outcomes) and not all(outcomes), outcomes
 
 

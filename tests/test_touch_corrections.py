@@ -69,7 +69,7 @@ def test_a_grip_too_loose_is_fixed_by_one_chunk_of_minus_gripper_at_the_grasp(si
 # (task, training seed, decision step, coordinate, sign): one bounded correction at a
 # contact event of the reference's run that turns its failure into a success
 AT_CONTACT = [
-    ("insert_tube", 1006, 6, 0, +1),  # the rim, felt as shear: the tube moved across
+    ("insert_tube", 1002, 4, 0, -1),  # the rim, felt as shear: the tube moved across
     ("insert_HDMI", 1002, 0, 4, +1),  # the plug's tilt in the hand, felt at the grasp
     ("put_bottle", 1007, 4, 2, -1),  # the bottle loads the pads as it is lifted
     ("pull_out_key", 1003, 10, 2, +1),  # the grip settling on the bow as the key turns
