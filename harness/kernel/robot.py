@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from harness.kernel.geometry import Pose, rotation_delta
+from harness.kernel.geometry import Pose, norm, rotation_delta
 from harness.kernel.types import ACTION_DIM
 
 # Pad frames in the end-effector (grasp point) frame, for a finger opening q: the gel
@@ -120,24 +120,21 @@ def reset_ik(at, target: Pose, tol: float = IK_TOLERANCE,
     iterations.) Raises IKError, naming the pose and the residual, if the tolerance is not
     met (an unreachable pose, or one that needs a joint past its limit)."""
     q = ARM_REST.copy()
-    residual = float("inf")
     for i in range(max_iterations):
         ee, jacobian = at(q)
         err = pose_error_vector(target, ee)
-        residual = float(np.sqrt(err @ err))
+        residual = norm(err)
         jac = jacobian()
         pinv = jac.T @ np.linalg.inv(jac @ jac.T)
         null = (_EYE7 - pinv @ jac) @ (ARM_REST - q)
-        if residual < tol and float(np.sqrt(null @ null)) < tol:
+        if residual < tol and norm(null) < tol:
             return q, i
         step = pinv @ err + null
-        length = float(np.sqrt(step @ step))
+        length = norm(step)
         if length > IK_MAX_STEP:
             step *= IK_MAX_STEP / length
         q = np.clip(q + step, ARM_LOWER, ARM_UPPER)
-    ee, _ = at(q)
-    err = pose_error_vector(target, ee)
-    residual = float(np.sqrt(err @ err))
+    residual = norm(pose_error_vector(target, at(q)[0]))
     if residual < tol:  # the pose is reached; the posture is as close to rest as it got
         return q, max_iterations
     raise IKError(f"the reset IK did not reach the grasp pose p={np.round(target.p, 4).tolist()} "
