@@ -9,9 +9,11 @@ its own motion, the way a VLA emits H future actions from one observation.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 
 import numpy as np
 
+from harness.kernel.chunk import ActionChunk
 from harness.kernel.geometry import Pose, apply_delta_rotation, norm, rotation_delta
 from harness.kernel.types import GRIPPER_MAX, Observation
 
@@ -80,15 +82,19 @@ class ScriptedPolicy(ChunkPolicy):
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
         """One delta_ee action from the (predicted) grasp pose and gripper command."""
 
-    def act(self, obs: Observation) -> np.ndarray:
+    def act(self, obs: Observation) -> ActionChunk:
+        """The rule rolled forward from this observation, each action computed when it is
+        first read (most readers execute the first and never look at the rest)."""
         self.update(obs)
-        ee, grip = obs.robot.ee_pose, obs.robot.gripper_command
-        chunk = np.zeros((self.chunk_size, 7))
-        for k in range(self.chunk_size):
+        self._decision = decision = getattr(self, "_decision", 0) + 1
+        return ActionChunk(self._rolled(obs.robot.ee_pose, obs.robot.gripper_command),
+                           self.chunk_size, lambda: self._decision == decision)
+
+    def _rolled(self, ee: Pose, grip: float) -> Iterator[np.ndarray]:
+        while True:
             a = np.asarray(self.rule(ee, grip), dtype=float)
-            chunk[k] = a
+            yield a
             ee, grip = predict(ee, a), min(max(float(a[6]), 0.0), GRIPPER_MAX)
-        return chunk
 
     def keep_tighter_grip(self, gripper_command: float) -> None:
         """A held object is held as tight as the policy sees itself holding it: a grip

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from harness.kernel.catalog import BASES
+from harness.kernel.chunk import ActionChunk
 from harness.kernel.types import Observation
 from harness.runtime.episode.base_api import BasePolicy
 from harness.runtime.episode.method_api import EpisodeInfo, Privileged
@@ -70,8 +71,8 @@ class ScriptedReference(BasePolicy):
         self._script = task.reference(privileged.sim, ep, rng)
         self._script.chunk_size = chunk_size
 
-    def act(self, obs: Observation) -> np.ndarray:
-        return np.asarray(self._script.act(obs), dtype=float)
+    def act(self, obs: Observation) -> ActionChunk:
+        return self._script.act(obs)
 
 
 BASES.register("scripted", ScriptedReference, ScriptedSettings)

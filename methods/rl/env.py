@@ -30,6 +30,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from harness.kernel.chunk import as_chunk
 from harness.kernel.sim import SimAdapter
 from harness.runtime.episode.base_api import BasePolicy
 from harness.runtime.episode.protocol import EVAL_SEED_BASE, is_eval_seed
@@ -141,7 +142,7 @@ class DecisionEnv(gym.Env):
         progress, stop = Progress(), None
         while progress.steps < task.horizon and stop is None:
             obs = observe(self.sim, task, ep)
-            chunk = np.asarray(self.base.act(obs), dtype=float)
+            chunk = as_chunk(self.base.act(obs))  # lazy: read whole only at decisions
             if schedule.due(lambda o=obs: o.tactile.m):  # read only if needed
                 delta = yield self._vector(obs, chunk)
                 if delta is not None:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.kernel.chunk import ActionChunk
 from harness.kernel.types import Observation
 from harness.runtime.episode.method_api import EpisodeInfo, Privileged
 
@@ -38,8 +39,9 @@ class BasePolicy(ABC):
         """A new episode at its hand-over; chunks of `chunk_size` actions from now on."""
 
     @abstractmethod
-    def act(self, obs: Observation) -> np.ndarray:
-        """The (chunk_size, 7) chunk for this observation."""
+    def act(self, obs: Observation) -> np.ndarray | ActionChunk:
+        """The (chunk_size, 7) chunk for this observation: an array, or an ActionChunk
+        whose actions are computed as they are read (harness.kernel.chunk)."""
 
     def fork(self, memo: dict[int, Any] | None = None) -> "BasePolicy":
         """An independent copy in the same state (restored-state branches continue the

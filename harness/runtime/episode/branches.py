@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.kernel.chunk import ActionChunk, as_chunk
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import PADS, Observation
 from harness.runtime.episode.base_api import BasePolicy
@@ -108,14 +109,15 @@ def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
 
 def follow_base(sim: SimAdapter, task: Task, ep, base: BasePolicy, cfg: RolloutConfig,
                 limit: int,
-                before_step: Callable[[int, Observation, np.ndarray], None] | None = None
+                before_step: Callable[[int, Observation, ActionChunk | np.ndarray], None]
+                | None = None
                 ) -> Progress:
     """Execute the base's first action per decision until `limit` steps or a stop;
     before_step(step, obs, chunk) sees each decision before its action runs."""
     progress, stop = Progress(), None
     while progress.steps < limit and stop is None:
         obs = observe(sim, task, ep)
-        chunk = np.asarray(base.act(obs), dtype=float)
+        chunk = as_chunk(base.act(obs))  # lazy: most steps only run its first action
         if before_step is not None:
             before_step(progress.steps, obs, chunk)
         stop = execute(sim, task, ep, chunk[0], cfg, progress)
@@ -263,7 +265,7 @@ def _run_branch(sim, task, ep, base, k, delta, spec, budget, start_step, cfg, er
     intervention = spec.intervention_chunks * cfg.chunk_size
     while progress.steps < limit and stop is None:
         obs = observe(sim, task, ep)
-        action = np.asarray(base.act(obs), dtype=float)[0]
+        action = as_chunk(base.act(obs))[0]
         if progress.steps < intervention:
             action = action + delta
         stop = execute(sim, task, ep, action, cfg, progress)

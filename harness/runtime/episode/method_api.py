@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.kernel.chunk import ActionChunk
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import Observation
 from harness.runtime.episode.fingerprint import rollout_code_fingerprint
@@ -65,7 +66,12 @@ class Method(ABC):
         """Called after the hand-over. `privileged` is None unless the method is."""
 
     @abstractmethod
-    def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray: ...
+    def act(self, obs: Observation, base_chunk: np.ndarray | ActionChunk
+            ) -> np.ndarray | ActionChunk:
+        """The (H, 7) chunk to execute, of which the rollout runs the first
+        open_loop_steps. `base_chunk` reads like an array (len, rows, slices, np.asarray,
+        `+ delta`); a scripted base's computes only the actions that are read, so a method
+        that passes it on, or adds a residual to it, costs the base one rule per step."""
 
     def learn(self, context: "TrainContext") -> dict[str, Any]:  # pragma: no cover
         """Train on training seeds; return method-config updates (e.g. where the frozen

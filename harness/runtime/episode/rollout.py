@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from harness.kernel.chunk import ActionChunk, as_chunk
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, PADS, EpisodeRecord, Observation
 from harness.runtime.episode.base_api import BasePolicy
@@ -127,12 +128,14 @@ def _close(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.all(np.abs(a - b) <= 1e-8 + 1e-5 * np.abs(b)))
 
 
-def check_chunk(chunk: np.ndarray, cfg: RolloutConfig) -> np.ndarray:
-    chunk = np.asarray(chunk, dtype=float)
+def check_chunk(chunk: ActionChunk | np.ndarray, cfg: RolloutConfig) -> np.ndarray:
+    """The actions of a method's chunk that run: its first open_loop_steps (of a lazy
+    chunk, only those are computed)."""
+    chunk = as_chunk(chunk)
     if chunk.ndim != 2 or chunk.shape[1] != 7 or len(chunk) < cfg.open_loop_steps:
         raise ValueError(f"method returned a chunk of shape {chunk.shape}; expected "
                          f"(>= {cfg.open_loop_steps}, 7)")
-    return chunk
+    return chunk[:cfg.open_loop_steps]
 
 
 def run_episode(sim: SimAdapter, task: Task, method: Method, base: BasePolicy, seed: int,
@@ -153,10 +156,9 @@ def run_episode(sim: SimAdapter, task: Task, method: Method, base: BasePolicy, s
             obs = observe(sim, task, ep)
             if watch is not None:
                 watch(obs)
-            base_chunk = np.asarray(base.act(obs), dtype=float)
+            base_chunk = as_chunk(base.act(obs))
             seen = replace(obs, contacts=engine_contacts(sim)) if method.privileged else obs
-            chunk = check_chunk(method.act(seen, base_chunk), cfg)
-            for action in chunk[:cfg.open_loop_steps]:
+            for action in check_chunk(method.act(seen, base_chunk), cfg):
                 stop = execute(sim, task, ep, action, cfg, progress)
                 if stop is not None or progress.steps >= task.horizon:
                     break
