@@ -20,11 +20,14 @@ lint: install           ## style, and the layers' import contracts (pyproject.to
 	$(PYTHON) -m ruff check .
 	lint-imports --no-cache
 
+# Two xdist workers, one per core (tests/conftest.py says which modules keep to one worker).
+PYTEST = $(PYTHON) -m pytest -q -n 2 --dist loadgroup
+
 test: lint              ## what CI runs: every test
-	$(PYTHON) -m pytest -q
+	$(PYTEST)
 
 test-fast: lint         ## the fast tier: everything but the every-simulator and CLI tests
-	$(PYTHON) -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 bench: install          ## speed figures (benchmarks/speed.py)
 	$(PYTHON) -m benchmarks.speed

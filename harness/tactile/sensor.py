@@ -87,6 +87,13 @@ class PadReading:
         return motion
 
     @property
+    def markers_moved(self) -> bool:
+        """Whether any marker moved more than active_marker_mm: m's `active` > 0 for this
+        pad, without the rest of the descriptor (the same markers, the same test)."""
+        mag = np.linalg.norm(self.marker_motion_mm, axis=1)
+        return bool(np.any(mag > self.cfg.active_marker_mm))
+
+    @property
     def markers(self) -> np.ndarray:
         """(2, 63, 2): [reference, current] x 63 markers x (u, v) pixels."""
         return marker_array(self.cfg, self.marker_motion_mm)

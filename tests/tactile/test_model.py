@@ -185,6 +185,17 @@ def test_the_temporal_difference_sees_change_only():
     assert sensor_after(moving).reading().z[z["left/dt_r"]] > 0.0
 
 
+@pytest.mark.parametrize("force", [0.0, 0.05, 0.3, 2.0, 8.0])
+def test_markers_moved_is_m_active_above_zero_on_each_pad(force):
+    """The branch rollouts' cheap "held" test reads the same markers as m's active."""
+    touch = {"left": [patch("ball", force, ball_at(0.002))],
+             "right": [patch("can", force, can_across(-0.003), motion=(2e-4, 0.0))]}
+    r = sensor_after([touch, touch], TactileConfig(marker_noise_px=0.3)).reading()
+    for pad in ("left", "right"):
+        assert r[pad].markers_moved == (r.m[M[f"{pad}/active"]] > 0)
+    assert not sensor_after([{}]).reading()["left"].markers_moved
+
+
 def test_bad_settings_are_refused_with_the_value():
     with pytest.raises(ValueError, match="shear_stiffness.*-1"):
         TactileConfig(shear_stiffness=-1.0)

@@ -30,10 +30,8 @@ from harness.kernel.types import PADS, Observation
 from harness.runtime.episode.base_api import BasePolicy
 from harness.runtime.episode.events import ContactEvents, EventConfig
 from harness.runtime.episode.rollout import Progress, RolloutConfig, execute, observe, start_episode
-from harness.tactile.descriptors import M_NAMES
 from harness.tasks.base import Task, task_rng
 
-ACTIVE = [M_NAMES.index(f"{pad}/active") for pad in PADS]
 DECISION_RULES = ("contact_events", "touching")
 
 
@@ -269,8 +267,8 @@ def _run_branch(sim, task, ep, base, k, delta, spec, budget, start_step, cfg, er
         if progress.steps < intervention:
             action = action + delta
         stop = execute(sim, task, ep, action, cfg, progress)
-        m = sim.tactile_reading().m
-        held += int(m[ACTIVE[0]] > 0 and m[ACTIVE[1]] > 0)
+        reading = sim.tactile_reading()  # m's `active` > 0 on both pads, without the rest of m
+        held += int(all(reading[pad].markers_moved for pad in PADS))
     stop = stop or "horizon"
     return Branch(k, stop == "success", float(task.progress(sim, ep)),
                   stop not in ("success", "horizon"), stop, progress.steps,
