@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import tempfile
 import time
 from pathlib import Path
@@ -201,7 +203,7 @@ def main() -> None:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
     if args.publish:
-        text = markdown(out) + "\n\n" + targets_table(out)
+        text = f"Machine: {machine()}.\n\n" + markdown(out) + "\n\n" + targets_table(out)
         print(f"published: {publish(args.publish, 'Speed', text, SPEED_NOTES)}")
 
 
@@ -227,6 +229,19 @@ time; `harness_<task>_vs_adapter` is that over the adapter's rate on the same st
 `tactile` is milliseconds per control step of the tactile model for both pads. The
 episodes/s of 1 and 2 workers are counted once every worker has returned its first
 episode. Figures move by 10-30% with machine load."""
+
+
+def machine() -> str:
+    """The CPU the figures come from. Absolute rates (and the tactile milliseconds) move
+    with it: the same code ran its engines 2.1x faster on the machine of an earlier page."""
+    model, avx512 = platform.processor() or "unknown CPU", False
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        text = cpuinfo.read_text()
+        names = [line.split(":", 1)[1].strip() for line in text.splitlines()
+                 if line.startswith("model name")]
+        model, avx512 = (names[0] if names else model), "avx512f" in text
+    return f"{model}, {os.cpu_count()} cores, {'with' if avx512 else 'without'} AVX-512"
 
 
 def _figure(v: float) -> str:
