@@ -106,6 +106,7 @@ def hole_frame(spec: InsertionSpec, slot_x: float, slot_y: float, incline: float
                 Rotation.from_euler("y", incline).as_quat()).frozen()
 
 
+@lru_cache(maxsize=16)  # every episode's scene has the same block: made once per spec
 def block_shapes(spec: InsertionSpec) -> tuple[Shape, ...]:
     """Walls around a rectangular hole with a 45-degree chamfer at its entrance, in the hole
     frame (top face at z = 0). Each side is one wall below the chamfer, one beside it and
@@ -124,7 +125,7 @@ def block_shapes(spec: InsertionSpec) -> tuple[Shape, ...]:
                                                       [0.0, -np.pi / 4, 0.0])),
         ]
         turn = Pose.from_euler([0, 0, 0], [0.0, 0.0, k * np.pi / 2])
-        shapes += [Shape(box, turn * pose, colour) for box, pose in side]
+        shapes += [Shape(box, (turn * pose).frozen(), colour) for box, pose in side]
     return tuple(shapes)
 
 
