@@ -74,6 +74,7 @@ class ScriptedPolicy(ChunkPolicy):
     def __init__(self, chunk_size: int = 8) -> None:
         self.chunk_size = chunk_size
         self._grip_floor: float | None = None  # set by keep_tighter_grip
+        self._decision = 0  # counts act() calls: a chunk of an older one is stale
 
     def update(self, obs: Observation) -> None:  # noqa: B027 - optional hook
         """Refresh what the policy knows, once per decision."""
@@ -86,7 +87,7 @@ class ScriptedPolicy(ChunkPolicy):
         """The rule rolled forward from this observation, each action computed when it is
         first read (most readers execute the first and never look at the rest)."""
         self.update(obs)
-        self._decision = decision = getattr(self, "_decision", 0) + 1
+        self._decision = decision = self._decision + 1
         return ActionChunk(self._rolled(obs.robot.ee_pose, obs.robot.gripper_command),
                            self.chunk_size, lambda: self._decision == decision)
 
