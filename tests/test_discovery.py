@@ -114,7 +114,7 @@ def test_listing_what_can_be_named_imports_no_engine_and_no_torch():
     code = ("import contextlib, io, sys; from harness.cli import main\n"
             "with contextlib.redirect_stdout(io.StringIO()): main(['list'])\n"
             "print(sorted(m for m in ('pybullet', 'sapien', 'mujoco', 'robosuite', 'torch', "
-            "'mlflow') if m in sys.modules))")
+            "'mlflow', 'numba') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"

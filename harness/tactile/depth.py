@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from harness.kernel.scene import Scene, Shape, TactileTexture
 from harness.kernel.types import ContactPatch
+from harness.tactile import kernels
 from harness.tactile.gel import press_depth_mm
 from harness.tactile.raycast import surface_height
 from harness.tactile.settings import Grid, TactileConfig
@@ -77,14 +77,13 @@ def surface_standoff_mm(patch: ContactPatch, surface: Surface | None,
                         grid: Grid) -> np.ndarray:
     """(H, W) mm by which the object's textured surface stands off the gel beyond its
     nearest point over the gel (+inf where nothing is above the pixel)."""
-    pixels = grid.points_m()
     found = None
     if surface is not None and patch.object_pose is not None:
         # the hit points only matter for a texture's relief (a smooth one adds 0 exactly)
-        found = surface_height(surface.shapes, patch.object_pose, pixels,
+        found = surface_height(surface.shapes, patch.object_pose, grid,
                                with_hits=has_relief(surface.texture))
     if found is None:
-        height_mm = _height_from_points(patch, pixels) * 1e3
+        height_mm = _height_from_points(patch, grid.points_m()) * 1e3
     else:
         h, hits = found
         height_mm = h * 1e3
@@ -138,7 +137,6 @@ def gel_depth(per_patch: list[np.ndarray], grid: Grid, cfg: TactileConfig) -> np
         depth = np.maximum(depth, d)
     if not depth.any():
         return depth
-    sigma = cfg.blur_sigma_mm / grid.spacing_mm
-    depth = cv2.GaussianBlur(depth, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+    depth = kernels.gaussian_blur(depth, cfg.blur_sigma_mm / grid.spacing_mm, True)
     depth[depth < 1e-6] = 0.0  # the blur's far tails are numerical dust, not contact
     return np.minimum(depth, cfg.gel_thickness_mm)

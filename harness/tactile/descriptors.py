@@ -21,6 +21,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from harness.tactile import kernels
 from harness.tactile.settings import TactileConfig, marker_reference_mm
 
 PAD_M_NAMES = ("mean_dx", "mean_dy", "mean_mag", "max_mag", "divergence", "curl", "active")
@@ -61,11 +62,12 @@ def affine_fit(ref_mm: np.ndarray, motion_mm: np.ndarray) -> np.ndarray:
 def pad_marker_descriptor(motion_mm: np.ndarray, cfg: TactileConfig) -> np.ndarray:
     """(7,) mean dx, dy (mm), mean and max |motion| (mm), divergence and curl of the
     motion's affine fit (1; load and twist), fraction of active markers."""
-    a = affine_fit(marker_reference_mm(cfg), motion_mm)
-    mag = np.linalg.norm(motion_mm, axis=1)
-    return np.array([motion_mm[:, 0].mean(), motion_mm[:, 1].mean(), mag.mean(), mag.max(),
-                     a[0, 0] + a[1, 1], a[1, 0] - a[0, 1],
-                     float(np.mean(mag > cfg.active_marker_mm))])
+    ref = marker_reference_mm(cfg)
+    out, well_posed = kernels.marker_descriptor(ref, motion_mm, cfg.active_marker_mm)
+    if not well_posed:  # the moving markers lie on a line: least squares' minimum norm fit
+        a = affine_fit(ref, motion_mm)
+        out[4:6] = a[0, 0] + a[1, 1], a[1, 0] - a[0, 1]
+    return out
 
 
 @lru_cache(maxsize=4)

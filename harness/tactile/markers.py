@@ -3,40 +3,33 @@ stick-slip shift and twist, spread over its footprint and decaying beyond it."""
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
-from scipy import ndimage
 
 from harness.kernel.types import ContactPatch
+from harness.tactile import kernels
 from harness.tactile.settings import Grid, TactileConfig, marker_reference_mm, mm_to_px
 from harness.tactile.shear import Spring
 
 
-def _sample(field: np.ndarray, grid: Grid, xy_mm: np.ndarray) -> np.ndarray:
-    return ndimage.map_coordinates(field, grid.index_of(xy_mm), order=1, mode="nearest")
-
-
 def dilation_mm(depth: np.ndarray, grid: Grid, cfg: TactileConfig,
-                xy_mm: np.ndarray) -> np.ndarray:
-    """(N, 2) outward motion: down the slope of the depth blurred at the bulge's scale."""
+                at: np.ndarray) -> np.ndarray:
+    """(N, 2) outward motion at the grid's fractional (rows, cols) `at`: down the slope of
+    the depth blurred at the bulge's scale."""
     if not depth.any():
-        return np.zeros((len(xy_mm), 2))
-    sigma = cfg.dilation_sigma_mm / grid.spacing_mm
-    # Zero padding: the gel beyond the imaged face is unpressed, so a press at the border
+        return np.zeros((at.shape[1], 2))
+    # Zero border: the gel beyond the imaged face is unpressed, so a press at the border
     # still pushes markers inwards-to-outwards correctly.
-    blurred = cv2.GaussianBlur(depth, (0, 0), sigma, borderType=cv2.BORDER_CONSTANT)
-    gy, gx = np.gradient(blurred, grid.spacing_mm)
-    return -cfg.dilation_gain_mm * np.stack([_sample(gx, grid, xy_mm),
-                                             _sample(gy, grid, xy_mm)], axis=1)
+    blurred = kernels.gaussian_blur(depth, cfg.dilation_sigma_mm / grid.spacing_mm, False)
+    return -cfg.dilation_gain_mm * kernels.slope_at(blurred, at[0], at[1], grid.spacing_mm)
 
 
 def footprint_weight(per_patch_depth: np.ndarray, patch: ContactPatch, grid: Grid,
-                     cfg: TactileConfig, xy_mm: np.ndarray) -> np.ndarray:
-    """1 on the contact's footprint, decaying exponentially with distance beyond it."""
+                     cfg: TactileConfig, xy_mm: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """1 on the contact's footprint, decaying exponentially with distance beyond it (points
+    xy_mm, at the grid's fractional (rows, cols) `at`)."""
     mask = per_patch_depth > 0.0
     if mask.any():
-        dist = ndimage.distance_transform_edt(~mask) * grid.spacing_mm
-        d = _sample(dist, grid, xy_mm)
+        d = kernels.footprint_distance_at(mask, at[0], at[1]) * grid.spacing_mm
     else:  # footprint off the imaged gel: distance from the contact centroid
         d = np.linalg.norm(xy_mm - patch.centroid[:2] * 1e3, axis=1)
     return np.exp(-d / cfg.shear_falloff_mm)
@@ -47,12 +40,13 @@ def marker_motion_mm(depth: np.ndarray, per_patch: list[np.ndarray],
                      cfg: TactileConfig) -> np.ndarray:
     """(63, 2) marker displacement in mm from the rest grid."""
     ref = marker_reference_mm(cfg)
-    motion = dilation_mm(depth, grid, cfg, ref)
+    at = grid.index_of(ref)
+    motion = dilation_mm(depth, grid, cfg, at)
     for patch, d in zip(patches, per_patch):
         spring = springs.get(patch.body)
         if spring is None:
             continue
-        w = footprint_weight(d, patch, grid, cfg, ref)
+        w = footprint_weight(d, patch, grid, cfg, ref, at)
         rel = ref - patch.centroid[:2] * 1e3
         c, s = np.cos(spring.twist), np.sin(spring.twist)
         turned = rel @ np.array([[c, s], [-s, c]])  # rows rotated by +twist about z

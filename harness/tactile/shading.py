@@ -12,6 +12,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from harness.tactile import kernels
 from harness.tactile.settings import TactileConfig, mm_to_px
 
 # Red, green and blue LEDs around the gel, 120 degrees apart, low over its surface (as in
@@ -20,7 +21,7 @@ LIGHT_AZIMUTHS_DEG = (90.0, 210.0, 330.0)
 LIGHT_ELEVATION_DEG = 35.0
 DIFFUSE_GAIN = 170.0  # intensity units per unit change of n . L
 SPECULAR_GAIN = 40.0
-SHININESS = 8.0
+SHININESS = 8  # an integer: the power is a few multiplications, not pow()
 MARKER_RADIUS_MM = 0.35
 MARKER_COLOUR = (25.0, 25.0, 25.0)
 _SHIFT = 4  # sub-pixel bits for cv2 drawing
@@ -37,18 +38,6 @@ _LIGHTS = _lights()
 _LIGHTS.setflags(write=False)
 
 
-def _phong(normals: np.ndarray) -> np.ndarray:
-    """(..., 3) per-light intensity for unit normals (..., 3); viewer along +z."""
-    lights = _LIGHTS.astype(normals.dtype)
-    ndotl = normals @ lights.T
-    reflect_z = 2.0 * ndotl * normals[..., 2:3] - lights[:, 2]
-    spec = np.clip(reflect_z, 0.0, None) ** SHININESS
-    return DIFFUSE_GAIN * np.clip(ndotl, 0.0, None) + SPECULAR_GAIN * spec
-
-
-_FLAT = _phong(np.array([0.0, 0.0, 1.0]))  # what each light gives the unpressed gel
-
-
 @lru_cache(maxsize=8)
 def _background(cfg: TactileConfig) -> np.ndarray:
     """The unlit look of the gel: each LED brightens its own side a little."""
@@ -58,14 +47,9 @@ def _background(cfg: TactileConfig) -> np.ndarray:
     uu, vv = np.meshgrid(u, v)
     az = np.deg2rad(np.asarray(LIGHT_AZIMUTHS_DEG))
     side = uu[..., None] * np.cos(az) + vv[..., None] * np.sin(az)
-    return (40.0 + 30.0 * side + _FLAT).astype(np.float32)
-
-
-def normals_from_depth(depth_mm: np.ndarray, mm_per_px: float) -> np.ndarray:
-    """Unit normals of the pressed gel surface z = -depth (pointing out of the gel)."""
-    gy, gx = np.gradient(depth_mm, mm_per_px)
-    n = np.stack([gx, gy, np.ones_like(gx)], axis=-1)
-    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+    flat = [kernels.phong(0.0, 0.0, 1.0, *light, DIFFUSE_GAIN, SPECULAR_GAIN, SHININESS)
+            for light in _LIGHTS.tolist()]  # what each light gives the unpressed gel
+    return (40.0 + 30.0 * side + np.array(flat)).astype(np.float32)
 
 
 def draw_markers(img: np.ndarray, cfg: TactileConfig, xy_mm: np.ndarray) -> None:
@@ -80,12 +64,8 @@ def shade(cfg: TactileConfig, depth_mm: np.ndarray, markers_mm: np.ndarray,
           noise: np.random.Generator | None = None) -> np.ndarray:
     """(H, W, 3) uint8 RGB of a gel pressed to depth_mm (H, W), markers at markers_mm."""
     img = _background(cfg).copy()
-    rows, cols = np.nonzero(depth_mm)
-    if len(rows):  # shade only the pressed box (and a pixel round it): flat gel adds nothing
-        r0, r1 = max(rows.min() - 1, 0), rows.max() + 2
-        c0, c1 = max(cols.min() - 1, 0), cols.max() + 2
-        normals = normals_from_depth(depth_mm[r0:r1, c0:c1].astype(np.float32), cfg.mm_per_px)
-        img[r0:r1, c0:c1] += _phong(normals) - _FLAT.astype(np.float32)
+    kernels.shade_pressed(depth_mm, cfg.mm_per_px, _LIGHTS, DIFFUSE_GAIN, SPECULAR_GAIN,
+                          SHININESS, img)
     draw_markers(img, cfg, markers_mm)
     if noise is not None and cfg.noise_std > 0:
         img += noise.normal(0.0, cfg.noise_std, img.shape).astype(np.float32)
