@@ -231,3 +231,38 @@ def test_a_job_without_a_record_of_its_loss_is_retried_once_by_default(tmp_path)
     out = list(executors.run("processes", BARE, [Unrecorded(str(tmp_path / "died"))],
                              workers=1))
     assert out == ["trained"] and (tmp_path / "died").exists()
+
+
+@dataclass(frozen=True)
+class WhichProcess(Job):
+    """Its index and the id of the process that ran it."""
+
+    index: int
+
+    def run(self, ctx):
+        import os
+
+        return self.index, os.getpid()
+
+
+def test_a_session_runs_its_batches_on_the_same_workers():
+    workers = executors.session("processes", BARE, workers=2)
+    try:
+        first = list(workers.run([WhichProcess(i) for i in range(4)]))
+        second = list(workers.run([WhichProcess(i) for i in range(4, 6)]))
+        abandoned = workers.run([WhichProcess(i) for i in range(6, 10)])
+        next(abandoned)  # left unfinished: the next batch takes its workers back
+        third = list(workers.run([Misbehaves(10), Misbehaves(11, "die"), Misbehaves(12)]))
+    finally:
+        workers.close()
+    assert sorted(i for i, _ in first + second) == list(range(6))
+    assert {pid for _, pid in second} <= {pid for _, pid in first}  # built once
+    assert sorted(r for r in third if isinstance(r, int)) == [10, 12]  # a death costs one job
+    assert not workers.running
+
+
+def test_a_session_refuses_a_bad_executor_before_starting_anything():
+    with pytest.raises(Exception, match="executor"):
+        executors.session("threads", BARE)
+    with pytest.raises(ValueError, match="executor.workers must be >= 1, got -1"):
+        executors.session("processes", BARE, workers=-1)

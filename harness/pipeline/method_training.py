@@ -11,16 +11,16 @@ from pathlib import Path
 from harness.kernel.catalog import METHODS
 from harness.pipeline.plan import Plan
 from harness.runtime.episode.method_api import TrainContext
-from harness.runtime.execution.worker import WorkerSpec
+from harness.runtime.execution.executors import SerialSession, Session
 from harness.runtime.records.progress import job_label, tracked
 from harness.runtime.records.tracking import Tracker
 
 
-def _tracked_jobs(plan: Plan, spec: WorkerSpec, jobs: list, bar: bool, echo):
-    """A method's training jobs on the run's executor, with their progress in the log."""
-    return tracked(plan.execute(spec, jobs),
-                   f"training {plan.worker.method}: {job_label(jobs)}", len(jobs), "jobs",
-                   bar=bar, echo=echo)
+def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar: bool, echo):
+    """A batch of a method's training jobs on the training phase's workers, with their
+    progress in the log."""
+    return tracked(workers.run(jobs), f"training {plan.worker.method}: {job_label(jobs)}",
+                   len(jobs), "jobs", bar=bar, echo=echo)
 
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
@@ -35,11 +35,13 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         method = METHODS.get(plan.worker.method)(**plan.worker.method_config)
         rollouts = replace(plan.worker, method=None, method_config={})  # base and sim only
         bar = cfg.get("progress_bar", True)
+        # one set of workers for every batch the method hands over (dozens for ViTaR)
+        workers = plan.session(rollouts)
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            run=lambda jobs: _tracked_jobs(plan, rollouts, list(jobs), bar, echo),
+            run=lambda jobs: _tracked_jobs(plan, workers, list(jobs), bar, echo),
             base=plan.worker.base, base_config=plan.worker.base_config,
             realism=plan.worker.realism,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
@@ -47,7 +49,10 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             log_artifact=lambda p, where=None: tracker.log_path(parent, p, where),
             log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest))
         echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
-        updates = method.learn(ctx)
+        try:
+            updates = method.learn(ctx)
+        finally:
+            workers.close()
         report = {"updates": updates, "report": getattr(method, "report", {})}
         done.parent.mkdir(parents=True, exist_ok=True)
         done.write_text(json.dumps(report, indent=2, default=float))

@@ -52,6 +52,11 @@ class Plan:
         return executors.run(self.executor, spec, jobs, self.workers, self.faults,
                              self.address)
 
+    def session(self, spec: WorkerSpec) -> executors.SerialSession | executors.Session:
+        """Workers built from `spec` on this plan's executor, kept for successive batches
+        (`run(jobs)`) until `close()`."""
+        return executors.session(self.executor, spec, self.workers, self.faults, self.address)
+
 
 def settings_of(node: dict[str, Any]) -> dict[str, Any]:
     """A group node's settings: everything but its name."""

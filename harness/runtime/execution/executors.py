@@ -30,7 +30,7 @@ from harness.runtime.execution.pool import (
     UNBUILT,
     Faults,
     Pool,
-    drive,
+    Session,
 )
 from harness.runtime.execution.worker import Worker, WorkerSpec
 
@@ -41,13 +41,23 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def run_serial(spec: WorkerSpec, jobs: Iterable[Job]) -> Iterator[Any]:
-    worker = Worker(spec)
-    try:
+class SerialSession:
+    """The serial executor's workers: one, in this process, built at the first job and
+    kept for every batch until close."""
+
+    def __init__(self, spec: WorkerSpec) -> None:
+        self.spec, self.worker = spec, None
+
+    def run(self, jobs: Iterable[Job]) -> Iterator[Any]:
         for job in jobs:
-            yield worker(job)
-    finally:
-        worker.close()
+            if self.worker is None:
+                self.worker = Worker(self.spec)
+            yield self.worker(job)
+
+    def close(self) -> None:
+        if self.worker is not None:
+            self.worker.close()
+            self.worker = None
 
 
 def _failure(exc: Exception) -> str:
@@ -140,34 +150,63 @@ class ProcessPool(Pool):
         self.kill(i)  # only if it did not stop by itself
 
 
-def run_processes(spec: WorkerSpec, jobs: Iterable[Job], workers: int,
-                  faults: Faults | None = None) -> Iterator[Any]:
-    return drive(ProcessPool(spec, workers), jobs, workers, faults or Faults())
+class RaySession(Session):
+    """Ray actors for every batch; Ray itself is started here (unless `address` names a
+    running cluster) and stopped at close."""
+
+    def __init__(self, spec: WorkerSpec, workers: int, faults: Faults,
+                 address: str | None) -> None:
+        from harness.runtime.execution.ray_pool import RayPool, start_ray
+
+        self.started_ray = start_ray(workers, address)
+        super().__init__(RayPool(spec, workers), workers, faults)
+
+    def close(self) -> None:
+        from harness.runtime.execution.ray_pool import stop_ray
+
+        try:
+            super().close()
+        finally:
+            if self.started_ray:
+                stop_ray()
 
 
-def run_ray(spec: WorkerSpec, jobs: Iterable[Job], workers: int, faults: Faults | None = None,
-            address: str | None = None) -> Iterator[Any]:
-    from harness.runtime.execution.ray_pool import RayPool, start_ray, stop_ray
+def session(name: str, spec: WorkerSpec, workers: int | None = None,
+            faults: Faults | None = None, address: str | None = None
+            ) -> SerialSession | Session:
+    """Workers built from `spec` on executor `name`, kept for successive batches of jobs:
+    `session.run(jobs)` yields each batch's results as they finish, `session.close()` stops
+    the workers (`address`: an existing Ray cluster, for executor=ray)."""
+    n = _worker_count(name, workers)
+    if name == "serial":
+        return SerialSession(spec)
+    if name == "ray":
+        return RaySession(spec, n, faults or Faults(), address)
+    return Session(ProcessPool(spec, n), n, faults or Faults())
 
-    started = start_ray(workers, address)
+
+def _worker_count(name: str, workers: int | None) -> int:
+    if name not in EXECUTORS:
+        raise UnknownName("executor", name, list(EXECUTORS))
+    n = 1 if name == "serial" else workers or default_workers()
+    if n < 1:
+        raise ValueError(f"executor.workers must be >= 1, got {n}")
+    return n
+
+
+def _once(name: str, spec: WorkerSpec, jobs: Iterable[Job], workers: int | None,
+          faults: Faults | None, address: str | None) -> Iterator[Any]:
+    opened = session(name, spec, workers, faults, address)
     try:
-        yield from drive(RayPool(spec, workers), jobs, workers, faults or Faults())
+        yield from opened.run(jobs)
     finally:
-        if started:
-            stop_ray()
+        opened.close()
 
 
 def run(name: str, spec: WorkerSpec, jobs: Iterable[Job], workers: int | None = None,
         faults: Faults | None = None, address: str | None = None) -> Iterator[Any]:
-    """Results of `jobs` on workers built from `spec`, as they finish (`address`: an
-    existing Ray cluster, for executor=ray)."""
-    if name == "serial":
-        return run_serial(spec, jobs)
-    if name not in EXECUTORS:
-        raise UnknownName("executor", name, list(EXECUTORS))
-    n = workers or default_workers()
-    if n < 1:
-        raise ValueError(f"executor.workers must be >= 1, got {n}")
-    if name == "ray":
-        return run_ray(spec, jobs, n, faults, address)
-    return run_processes(spec, jobs, n, faults)
+    """Results of `jobs` on workers built from `spec` for them alone, as they finish
+    (`address`: an existing Ray cluster, for executor=ray). A bad executor name or worker
+    count fails here; the workers start when the first result is asked for."""
+    _worker_count(name, workers)
+    return _once(name, spec, jobs, workers, faults, address)

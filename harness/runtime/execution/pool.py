@@ -80,18 +80,25 @@ class Pool(ABC):
         """Stop an idle worker cleanly (its engine and base are closed)."""
 
 
-def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iterator[Any]:
+def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
+          running: set[int] | None = None) -> Iterator[Any]:
     """Jobs over a pool's workers, results as they finish; a lost job (its worker died or
-    it ran out of time) is retried on a fresh worker, then recorded by Job.failed."""
+    it ran out of time) is retried on a fresh worker, then recorded by Job.failed.
+
+    running: the slots whose workers are up from an earlier batch (a Session's). They are
+    reused, the ones started here join them, and the idle ones are left running for the
+    next batch. Without it, the workers are started for these jobs and stopped after."""
     todo: deque[tuple[Job, int]] = deque((j, 0) for j in jobs)
     n = min(workers, len(todo))
     held: list[tuple[Job, int, float] | None] = [None] * n  # (job, tries, started)
     unbuilt = [0] * n  # deaths before READY in a row, per slot
-    started = []
+    own = running is None  # these workers are this batch's alone
+    live = set() if running is None else running
     try:
         for i in range(n):
-            pool.start(i)
-            started.append(i)
+            if i not in live:
+                pool.start(i)
+                live.add(i)
         while todo or any(held):
             for i in range(n):
                 if held[i] is None and todo:
@@ -139,8 +146,37 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults) -> Iter
                 else:
                     yield job.failed(f"{payload}; tried {tries + 1} time(s)")
     finally:
-        for i in started:
-            if held[i] is not None:
+        for i in sorted(live):
+            if i < n and held[i] is not None:  # busy: its job is abandoned with it
                 pool.kill(i)
-            else:
+                live.discard(i)
+            elif own:
                 pool.close(i)
+
+
+class Session:
+    """One pool's workers across successive batches of jobs (`run`), built once: spawning
+    a worker and building its simulator costs a second or two, and a method's training
+    hands the executor dozens of small batches. `close` stops them."""
+
+    def __init__(self, pool: Pool, workers: int, faults: Faults) -> None:
+        self.pool, self.workers, self.faults = pool, workers, faults
+        self.running: set[int] = set()
+        self._batch: Iterator[Any] | None = None
+
+    def run(self, jobs: Iterable[Job]) -> Iterator[Any]:
+        self._end_batch()
+        self._batch = drive(self.pool, jobs, self.workers, self.faults, self.running)
+        return self._batch
+
+    def _end_batch(self) -> None:
+        """A batch left unfinished gives its workers back: the busy ones are stopped."""
+        if self._batch is not None:
+            self._batch.close()  # type: ignore[attr-defined]  # a generator
+            self._batch = None
+
+    def close(self) -> None:
+        self._end_batch()
+        for i in sorted(self.running):
+            self.pool.close(i)
+        self.running.clear()
