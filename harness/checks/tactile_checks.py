@@ -121,17 +121,20 @@ def tactile_cost_ms(sim: SimAdapter, steps: int = 40) -> dict[str, float]:
     frames = press_and_drag(sim, slip_steps=steps)
     inputs = [{pad: r[pad].patches for pad in PADS} for _, r in frames.sequence]
     scene = probe_scene()
-    out = {}
-    for label, read in (("update", lambda r: None), ("markers", lambda r: r.m),
-                        ("images", lambda r: (r.m, r.z))):
+
+    def ms_per_step(read) -> float:
         sensor = TactileSensor(sim.sensor.cfg)
         sensor.reset(scene)
         t0 = time.perf_counter()
         for k, patches in enumerate(inputs):
             sensor.integrate(k + 1, patches)
             read(sensor.reading())
-        out[f"tactile_ms_per_step_{label}"] = (time.perf_counter() - t0) / len(inputs) * 1e3
-    return out
+        return (time.perf_counter() - t0) / len(inputs) * 1e3
+
+    ms_per_step(lambda r: (r.m, r.z))  # untimed: loads the compiled loops (once a process)
+    return {f"tactile_ms_per_step_{label}": ms_per_step(read)
+            for label, read in (("update", lambda r: None), ("markers", lambda r: r.m),
+                                ("images", lambda r: (r.m, r.z)))}
 # Cross-simulator agreement of the press-and-drag probe (tactile/probe.py): per phase, the
 # largest relative spread (max - min) / max |value| of an m feature across simulators.
 # Loose where the engines really differ: while the gel sticks, the shear follows how far
