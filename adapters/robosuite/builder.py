@@ -14,6 +14,7 @@ torsional friction is condim 4 with a torsion coefficient of mu x the torsion le
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from functools import lru_cache
 
 from adapters.robosuite.settings import RobosuiteSettings
 from harness.kernel import scene as sc
@@ -195,6 +196,32 @@ def compose_robot(engine: RobosuiteSettings, servo: GripperModel) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def _slot(tag: str) -> str:
+    """Where a section's scene elements go in the robot's text: a comment, unique to it."""
+    return f"<!--harness scene: {tag}-->"
+
+
+@lru_cache(maxsize=4)
+def _robot_text(template: str) -> str:
+    """The template as every scene's model starts it, serialised once: a light and the view
+    camera added, a contact section at the end if it has none, and a slot for the scene's
+    elements at the end of its asset, worldbody and contact sections. Serialising the robot
+    was most of the text's cost (3-4 ms a reset); the slots are filled by string, which
+    gives exactly the text the whole tree would (tests/adapters: test_scene_text)."""
+    root = ET.fromstring(template)
+    world = root.find("worldbody")
+    ET.SubElement(world, "light", {"pos": "0.5 0 1.5", "dir": "0 0 -1",
+                                   "directional": "true"})
+    # A fixed camera whose pose each render sets: a free camera cannot roll, and the
+    # wrist camera must turn with the hand as in the other engines.
+    ET.SubElement(world, "camera", {"name": VIEW_CAMERA, "pos": "0 0 1", "fovy": "60"})
+    if root.find("contact") is None:
+        ET.SubElement(root, "contact")
+    for tag in ("asset", "worldbody", "contact"):
+        root.find(tag).append(ET.Comment(_slot(tag)[4:-3]))
+    return ET.tostring(root, encoding="unicode")
+
+
 class SceneModel:
     """The robot template plus one scene's bodies and articulations, as MJCF text."""
 
@@ -206,19 +233,11 @@ class SceneModel:
         return f"{mu:.9g} {torsion:.9g} 0.0001"
 
     def xml(self, template: str, scene: sc.Scene) -> str:
-        root = ET.fromstring(template)
-        world = root.find("worldbody")
-        ET.SubElement(world, "light", {"pos": "0.5 0 1.5", "dir": "0 0 -1",
-                                       "directional": "true"})
-        # A fixed camera whose pose each render sets: a free camera cannot roll, and the
-        # wrist camera must turn with the hand as in the other engines.
-        ET.SubElement(world, "camera", {"name": VIEW_CAMERA, "pos": "0 0 1", "fovy": "60"})
-        assets = root.find("asset")
+        """The template with the scene's bodies, articulations, their mesh assets and
+        contact exclusions appended (each section's new elements after its own)."""
+        world, assets, contact = (ET.Element(tag) for tag in ("worldbody", "asset", "contact"))
         for body in scene.bodies:
             world.append(self._body_xml(body, assets))
-        contact = root.find("contact")
-        if contact is None:
-            contact = ET.SubElement(root, "contact")
         for art in scene.articulations:
             world.append(self._articulation_xml(art, assets))
             # A static base is welded to the world, and MuJoCo filters no contacts with the
@@ -228,7 +247,12 @@ class SceneModel:
                 parent = art.name if link.parent == "base" else f"{art.name}/{link.parent}"
                 ET.SubElement(contact, "exclude", {"body1": parent,
                                                    "body2": f"{art.name}/{link.name}"})
-        return ET.tostring(root, encoding="unicode")
+        # The robot's text is made once per template; only the scene is serialised here.
+        text = _robot_text(template)
+        for section in (assets, world, contact):
+            added = "".join(ET.tostring(el, encoding="unicode") for el in section)
+            text = text.replace(_slot(section.tag), added, 1)
+        return text.replace("<contact></contact>", "<contact />", 1)  # as the tree writes it
 
     @staticmethod
     def _mesh_assets(shapes, prefix: str, assets: ET.Element) -> None:
