@@ -207,7 +207,7 @@ def _robot_text(template: str) -> str:
     camera added, a contact section at the end if it has none, and a slot for the scene's
     elements at the end of its asset, worldbody and contact sections. Serialising the robot
     was most of the text's cost (3-4 ms a reset); the slots are filled by string, which
-    gives exactly the text the whole tree would (tests/adapters: test_scene_text)."""
+    gives exactly the text the whole tree would (tests/test_robosuite_scene.py)."""
     root = ET.fromstring(template)
     world = root.find("worldbody")
     ET.SubElement(world, "light", {"pos": "0.5 0 1.5", "dir": "0 0 -1",

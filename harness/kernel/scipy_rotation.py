@@ -70,9 +70,12 @@ def matrix_quat(m: np.ndarray) -> Quat:
     (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(m, dtype=float).tolist()
     det = (m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20)
            + m02 * (m10 * m21 - m11 * m20))
-    rows = ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22))
-    off = max(abs(sum(a * b for a, b in zip(r, c)) - (1.0 if i == j else 0.0))
-              for i, r in enumerate(rows) for j, c in enumerate(rows))
+    # how far m m^T is from the identity (a row's dot with itself and the others)
+    off = max(abs(m00 * m00 + m01 * m01 + m02 * m02 - 1.0),
+              abs(m10 * m10 + m11 * m11 + m12 * m12 - 1.0),
+              abs(m20 * m20 + m21 * m21 + m22 * m22 - 1.0),
+              abs(m00 * m10 + m01 * m11 + m02 * m12), abs(m00 * m20 + m01 * m21 + m02 * m22),
+              abs(m10 * m20 + m11 * m21 + m12 * m22))
     if not (abs(det - 1.0) < 1e-6 and off < 1e-13):  # scipy's own path, whatever it does
         from scipy.spatial.transform import Rotation
 
