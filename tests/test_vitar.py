@@ -277,3 +277,40 @@ def test_branch_settings_are_checked_with_the_bad_value():
                          "one decision")):
         with pytest.raises(ValueError, match=needle):
             ViTaRConfig.from_dict({"branches": bad})
+
+
+def _collect_with(workers: int, wanted: int, tmp_path) -> tuple[list[int], list[int], list[int]]:
+    """ViTaR's group collection over fake rollouts (rollout r gives (5r + 3) mod 4 of its
+    3 decision points), on a context running `workers` jobs at once: the groups' indices,
+    the seeds recorded, and the size of each batch handed to the executor."""
+    from types import SimpleNamespace
+
+    from harness.runtime.episode.method_api import TrainContext
+    from methods.vitar.method import ViTaR
+
+    method = ViTaR(branches={"decisions_per_episode": 3})
+    batches: list[int] = []
+
+    def run(jobs):
+        jobs = list(jobs)
+        batches.append(len(jobs))
+        for j in reversed(jobs):  # results in any order
+            s = j.spec
+            yield [SimpleNamespace(index=s.index * s.decisions + k)
+                   for k in range((5 * s.index + 3) % 4)]
+
+    ctx = TrainContext(sim="pybullet", engine={}, control_hz=20.0, rollout={},
+                       tasks=("lift_can",), seed=0, work_dir=tmp_path, cache_dir=tmp_path,
+                       run=run, workers=workers)
+    seeds: list[int] = []
+    groups = method._collect("lift_can", ctx, np.zeros((2, 7)), 0, wanted, seeds)
+    return [g.index for g in groups], seeds, batches
+
+
+@pytest.mark.parametrize("wanted", [1, 7, 20])
+def test_idle_workers_run_rollouts_ahead_without_changing_the_groups(wanted, tmp_path):
+    one = _collect_with(1, wanted, tmp_path)
+    for workers in (2, 3):
+        groups, seeds, batches = _collect_with(workers, wanted, tmp_path)
+        assert (groups, seeds) == one[:2]  # the same groups, the same seeds recorded
+        assert len(batches) <= len(one[2]) and all(n % workers == 0 for n in batches)

@@ -36,12 +36,13 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         rollouts = replace(plan.worker, method=None, method_config={})  # base and sim only
         bar = cfg.get("progress_bar", True)
         # one set of workers for every batch the method hands over (dozens for ViTaR)
-        workers = plan.session(rollouts)
+        session = plan.session(rollouts)
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            run=lambda jobs: _tracked_jobs(plan, workers, list(jobs), bar, echo),
+            run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo),
+            workers=session.workers,
             base=plan.worker.base, base_config=plan.worker.base_config,
             realism=plan.worker.realism,
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
@@ -52,7 +53,7 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         try:
             updates = method.learn(ctx)
         finally:
-            workers.close()
+            session.close()
         report = {"updates": updates, "report": getattr(method, "report", {})}
         done.parent.mkdir(parents=True, exist_ok=True)
         done.write_text(json.dumps(report, indent=2, default=float))

@@ -117,18 +117,38 @@ class ViTaR(Method):
     def _collect(self, task: str, ctx: TrainContext, residuals: np.ndarray, first: int,
                  wanted: int, seeds: list[int]) -> list:
         """`wanted` groups from rollouts first, first + 1, ... in order (a rollout with
-        fewer decision points than asked gives fewer groups: more rollouts follow)."""
+        fewer decision points than asked gives fewer groups: more rollouts follow, in
+        rounds of as many as the groups still missing need).
+
+        A round's last wave can leave workers idle; they run the rollouts that come next
+        instead. Those are used only if a later round asks for them, so the groups, and
+        the seeds recorded, are the ones the rounds alone would give."""
         b = self.cfg.branches
-        per, found, nxt = b.decisions_per_episode, [], first
-        while len(found) < wanted and nxt < first + MAX_ROLLOUTS:
+        per, found, nxt, end = b.decisions_per_episode, [], first, first + MAX_ROLLOUTS
+        ran: dict[int, list] = {}  # rollout -> its groups, for those run so far
+
+        def seed_of(r: int) -> int:
+            return train_seed(ctx.seed, GROUP_SEED_OFFSET + r)
+
+        def job(r: int) -> BranchGroupJob:
+            return BranchGroupJob(GroupSpec(task, r, seed_of(r), tuple(map(tuple, residuals)),
+                                            b.intervention_chunks, b.continuation_chunks,
+                                            b.max_chunks, per, b.decision_rule))
+
+        while len(found) < wanted and nxt < end:
             n = -(-(wanted - len(found)) // per)
-            jobs = [BranchGroupJob(GroupSpec(task, r, train_seed(ctx.seed, GROUP_SEED_OFFSET + r),
-                                             tuple(map(tuple, residuals)), b.intervention_chunks,
-                                             b.continuation_chunks, b.max_chunks, per,
-                                             b.decision_rule))
-                    for r in range(nxt, nxt + n)]
-            seeds += [j.spec.seed for j in jobs]
-            found += sorted((g for gs in ctx.run(jobs) for g in gs), key=lambda g: g.index)
+            missing = [r for r in range(nxt, nxt + n) if r not in ran]
+            if missing:
+                idle = -len(missing) % max(1, ctx.workers)
+                ahead = [r for r in range(nxt + n, nxt + n + idle) if r < end and r not in ran]
+                batch = missing + ahead
+                ran.update({r: [] for r in batch})
+                for gs in ctx.run([job(r) for r in batch]):
+                    for g in gs:
+                        ran[g.index // per].append(g)
+            seeds += [seed_of(r) for r in range(nxt, nxt + n)]
+            found += sorted((g for r in range(nxt, nxt + n) for g in ran[r]),
+                            key=lambda g: g.index)
             nxt += n
         return found[:wanted]
 

@@ -105,6 +105,7 @@ class TrainContext:
     work_dir: Path  # this run's: trained models
     cache_dir: Path  # shared across runs: reusable datasets (branch groups)
     run: JobRunner
+    workers: int = 1  # how many jobs `run` runs at once (a batch of fewer leaves some idle)
     base: str = "scripted"
     base_config: dict[str, Any] = field(default_factory=dict)  # its settings
     realism: dict[str, Any] = field(default_factory=dict)  # the run's realism profile

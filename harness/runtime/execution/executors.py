@@ -45,6 +45,8 @@ class SerialSession:
     """The serial executor's workers: one, in this process, built at the first job and
     kept for every batch until close."""
 
+    workers = 1  # jobs run at once
+
     def __init__(self, spec: WorkerSpec) -> None:
         self.spec, self.worker = spec, None
 
