@@ -183,15 +183,26 @@ def gaussian_blur(img, sigma, replicate):
 
 # ------------------------------------------------------------------- sampled at markers
 @njit(cache=True)
-def _bilinear(field, r, c):
-    """field at fractional (row, col), linear between pixel centres, the edge beyond."""
-    h, w = field.shape
+def _cell(h, w, r, c):
+    """The pixel (i, j) whose cell with (i + 1, j + 1) holds fractional (row, col) r, c
+    (clamped to the grid: the edge beyond), and the fractions (fr, fc) across it."""
     r = min(max(r, 0.0), h - 1.0)
     c = min(max(c, 0.0), w - 1.0)
     i, j = min(int(r), h - 2), min(int(c), w - 2)
-    fr, fc = r - i, c - j
-    return ((1.0 - fr) * ((1.0 - fc) * field[i, j] + fc * field[i, j + 1])
-            + fr * ((1.0 - fc) * field[i + 1, j] + fc * field[i + 1, j + 1]))
+    return i, j, r - i, c - j
+
+
+@njit(cache=True)
+def _mix(fr, fc, f00, f01, f10, f11):
+    """Linear between a cell's four corner values."""
+    return (1.0 - fr) * ((1.0 - fc) * f00 + fc * f01) + fr * ((1.0 - fc) * f10 + fc * f11)
+
+
+@njit(cache=True)
+def _bilinear(field, r, c):
+    """field at fractional (row, col), linear between pixel centres, the edge beyond."""
+    i, j, fr, fc = _cell(field.shape[0], field.shape[1], r, c)
+    return _mix(fr, fc, field[i, j], field[i, j + 1], field[i + 1, j], field[i + 1, j + 1])
 
 
 @njit(cache=True)
@@ -212,15 +223,12 @@ def slope_at(f, rows, cols, spacing):
     h, w = f.shape
     out = np.zeros((rows.shape[0], 2))
     for n in range(rows.shape[0]):
-        r = min(max(rows[n], 0.0), h - 1.0)
-        c = min(max(cols[n], 0.0), w - 1.0)
-        i, j = min(int(r), h - 2), min(int(c), w - 2)
-        fr, fc = r - i, c - j
+        i, j, fr, fc = _cell(h, w, rows[n], cols[n])
         for axis, col in ((1, 0), (0, 1)):
-            out[n, col] = ((1.0 - fr) * ((1.0 - fc) * _slope(f, i, j, spacing, axis)
-                                         + fc * _slope(f, i, j + 1, spacing, axis))
-                           + fr * ((1.0 - fc) * _slope(f, i + 1, j, spacing, axis)
-                                   + fc * _slope(f, i + 1, j + 1, spacing, axis)))
+            out[n, col] = _mix(fr, fc, _slope(f, i, j, spacing, axis),
+                               _slope(f, i, j + 1, spacing, axis),
+                               _slope(f, i + 1, j, spacing, axis),
+                               _slope(f, i + 1, j + 1, spacing, axis))
     return out
 
 
@@ -247,9 +255,7 @@ def footprint_distance_at(mask, rows, cols):
     dist = np.full((h, w), -1.0)
     out = np.empty(rows.shape[0])
     for n in range(rows.shape[0]):
-        r = min(max(rows[n], 0.0), h - 1.0)
-        c = min(max(cols[n], 0.0), w - 1.0)
-        i, j = min(int(r), h - 2), min(int(c), w - 2)
+        i, j, _, _ = _cell(h, w, rows[n], cols[n])
         for a in range(i, i + 2):
             for b in range(j, j + 2):
                 if dist[a, b] < 0.0:
