@@ -1,25 +1,16 @@
-"""The `harness` command end to end, as a user runs it (subprocesses, tiny budgets)."""
+"""The `harness` command end to end, as a user runs it (tiny budgets; tests/harness_cli.py
+says which calls run in a subprocess)."""
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from tests.harness_cli import harness
+
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float = 300,
-            input_text: str | None = None):
-    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    env.update(env_extra or {})
-    return subprocess.run([sys.executable, "-m", "harness", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout,
-                          input=input_text if input_text is not None else "")
 
 
 @pytest.mark.parametrize("override,needle", [
@@ -58,7 +49,7 @@ def test_bad_values_exit_2_name_the_value_and_write_nothing(tmp_path, monkeypatc
 
 def test_a_bad_value_exits_2_from_the_command_line_itself(tmp_path):
     out = tmp_path / "out"
-    res = harness("run", "suite=univtak", f"output_dir={out}", cwd=tmp_path)
+    res = harness("run", "suite=univtak", f"output_dir={out}", cwd=tmp_path, isolated=True)
     assert res.returncode == 2, res.stderr
     assert "unknown suite 'univtak'; valid: nightly, physical, univtac" in res.stderr
     assert not out.exists() and not (tmp_path / "mlruns").exists()
@@ -74,9 +65,10 @@ def test_unknown_command_lists_commands(tmp_path):
 @pytest.mark.slow
 def test_smoke_run_writes_summary_and_mlflow_runs(tmp_path):
     out = tmp_path / "out"
+    # isolated: the engines print their banners below Python, where only a process's own
+    # output shows them
     res = harness("run", "protocol=smoke", "episodes=2", "executor=serial", "videos=1",
-                  f"output_dir={out}",
-                  "run_name=smoke", cwd=tmp_path)
+                  f"output_dir={out}", "run_name=smoke", cwd=tmp_path, isolated=True)
     assert res.returncode == 0, res.stderr
     summary_path = out / "smoke" / "summary.json"
     assert f"summary: {summary_path}" in res.stdout

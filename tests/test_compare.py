@@ -10,7 +10,7 @@ import pytest
 
 from analysis.paired_comparison import compare_records, newcombe_paired_interval
 from harness.kernel.types import EpisodeRecord
-from tests.test_cli import harness
+from tests.harness_cli import harness
 
 
 def record(task: str, seed: int, success: bool, seconds: float = 1.0) -> EpisodeRecord:

@@ -164,7 +164,7 @@ def test_a_smoke_suite_on_ray_equals_processes_episode_by_episode(tmp_path):
     pytest.importorskip("ray")
     import json
 
-    from tests.test_cli import harness
+    from tests.harness_cli import harness
 
     journals = {}
     for ex in ("processes", "ray"):

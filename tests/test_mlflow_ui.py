@@ -11,9 +11,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
-import subprocess
-import sys
 import time
 import urllib.parse
 import urllib.request
@@ -21,19 +18,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_cli import harness
+from tests.harness_cli import harness
+from tests.mlflow_server import free_port, serve, stop
 
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 # `make install` installs the browser as root (CI's case); elsewhere a missing one skips
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     (CHROMIUM is None or DRIVER is None) and os.geteuid() != 0,
     reason="no chromium/chromedriver (scripts/install-browser.sh installs them as root)")]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture()
@@ -49,27 +41,12 @@ def store(tmp_path: Path) -> Path:
 
 @pytest.fixture()
 def server(store: Path, tmp_path: Path):
-    port = free_port()
-    log = open(tmp_path / "mlflow_server.log", "w")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen([sys.executable, "-m", "mlflow", "server", "--backend-store-uri",
-                             f"sqlite:///{store / 'mlflow.db'}", "--host", "127.0.0.1",
-                             "--port", str(port)], stdout=log, stderr=subprocess.STDOUT)
-    url = f"http://127.0.0.1:{port}"
+    proc = serve(f"sqlite:///{store / 'mlflow.db'}", port := free_port(),
+                 tmp_path / "mlflow_server.log")
     try:
-        for _ in range(120):
-            try:
-                if urllib.request.urlopen(url + "/health", timeout=2).read() == b"OK":
-                    break
-            except OSError:
-                time.sleep(0.5)
-        else:
-            pytest.fail("mlflow server did not come up: "
-                        + (tmp_path / "mlflow_server.log").read_text()[-2000:])
-        yield url
+        yield f"http://127.0.0.1:{port}"
     finally:
-        proc.terminate()
-        proc.wait(timeout=30)
-        log.close()
+        stop(proc)
 
 
 @pytest.fixture()

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from tests.test_cli import harness
+from tests.harness_cli import harness
 
 NIGHT = ["sims=[pybullet]", "entries=[reference]"]
 

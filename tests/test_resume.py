@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_cli import harness
+from tests.harness_cli import harness
 
 pytestmark = pytest.mark.slow
 

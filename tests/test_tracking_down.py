@@ -4,46 +4,16 @@ duplicates; the MLflow runs then hold what an uninterrupted run's would."""
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
-from tests.test_cli import harness
+from tests.harness_cli import harness
+from tests.mlflow_server import free_port, serve, stop
 
 pytestmark = pytest.mark.slow
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def serve(store: Path, port: int) -> subprocess.Popen:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
-         "--backend-store-uri", f"sqlite:///{store / 'server.db'}",
-         "--default-artifact-root", str(store / "artifacts"), "--workers", "1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=1):
-                return proc
-        except OSError:
-            time.sleep(0.3)
-    proc.kill()
-    raise AssertionError("mlflow server did not start")
-
-
-def stop(proc: subprocess.Popen) -> None:
-    os.killpg(proc.pid, signal.SIGKILL)  # the server and its gunicorn/uvicorn workers
-    proc.wait()
 
 
 def test_a_run_outlives_its_tracking_server_and_sync_sends_the_rest_once(tmp_path):
@@ -52,7 +22,8 @@ def test_a_run_outlives_its_tracking_server_and_sync_sends_the_rest_once(tmp_pat
     store, out, port = tmp_path / "server", tmp_path / "out", free_port()
     store.mkdir()
     uri = f"http://127.0.0.1:{port}"
-    server = serve(store, port)
+    server = serve(f"sqlite:///{store / 'server.db'}", port, store / "server.log",
+                   store / "artifacts")
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
     env["MLFLOW_HTTP_REQUEST_MAX_RETRIES"] = "0"  # fail fast: the test waits on nothing
     run = subprocess.Popen([sys.executable, "-m", "harness", "run", "tasks=[lift_can,insert_tube]",
@@ -73,7 +44,8 @@ def test_a_run_outlives_its_tracking_server_and_sync_sends_the_rest_once(tmp_pat
     assert waiting > 0 and "harness sync" in stdout
     assert len((out / "r" / "journal.jsonl").read_text().splitlines()) == 6  # nothing lost
 
-    server = serve(store, port)
+    server = serve(f"sqlite:///{store / 'server.db'}", port, store / "server.log",
+                   store / "artifacts")
     try:
         for attempt in range(2):  # the second sends nothing
             res = harness("sync", str(out / "r"), cwd=tmp_path, env_extra=env)

@@ -16,7 +16,7 @@ from harness.commands.trials import (
     schedule,
     simulator_verdict,
 )
-from tests.test_cli import harness
+from tests.harness_cli import harness
 
 
 def test_schedule_interleaves_methods_in_a_seeded_order_on_matched_starts():

@@ -23,6 +23,8 @@ def open_ui(overrides: list[str]) -> int:
     cfg = compose(rest)
     uri = resolve_tracking_uri(cfg["tracking"].get("uri"), Path(cfg["output_dir"]))
     print(f"MLflow UI for {uri} on http://127.0.0.1:{port}")
+    # the server's GenAI job runner: the harness never queues a job, and it costs ~4 s a start
+    os.environ.setdefault("MLFLOW_SERVER_ENABLE_JOB_EXECUTION", "false")
     os.execvp(sys.executable, [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri,
                                "--host", "127.0.0.1", "--port", port])
     return 0  # not reached
