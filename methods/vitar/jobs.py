@@ -16,7 +16,8 @@ from harness.runtime.episode.method_api import TrainContext
 from harness.runtime.execution.jobs import Job, WorkerContext
 from methods.vitar.settings import ViTaRConfig
 
-COLLECTION = 2  # the version of the group collection, part of the cache key
+COLLECTION = 3  # the version of the group collection, part of the cache key (3: one base run
+# per rollout, decision_states; the groups differ where PyBullet's restore is not exact)
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from harness.runtime.episode.branches import (
     Decision,
     DecisionState,
     GroupSpec,
-    decision_points,
+    decision_states,
     repeat_group,
 )
 from harness.runtime.execution.jobs import Job, WorkerContext
@@ -103,27 +103,32 @@ class ScaleStatesJob(Job):
         policies = {name: TaskPolicy.load(Path(path)) for name, path in self.models}
         chooser = policies[self.models[0][0]]
         out = []
-        for j, (step, event) in enumerate(decision_points(ctx.sim, task, ctx.base, self.spec,
-                                                          ctx.rollout)):
-            index = self.spec.index * self.spec.decisions + j
-            with DecisionState(ctx.sim, task, ctx.base, self.spec, ctx.rollout, step,
-                               event) as state:
-                d = state.decision
-                choice, _ = chooser.choose(decision_vector(d, task.name, chooser.bounds,
-                                                           chooser.cfg.use_m))
-                alphas: dict[str, float] = {}
-                repeats: list[BranchGroup] = []
-                if choice != BASE:
-                    z = np.array(d.z)
-                    for name, p in policies.items():  # the same u*, each model's scale
-                        x = decision_vector(d, task.name, p.bounds, p.cfg.use_m)
-                        alphas[name] = p.gain(x, choice, lambda z=z: z)
-                    u = chooser.residuals[choice - 1]
-                    repeats = state.repeated([a * u for a in self.scales], self.repeats,
-                                             "multiscale", index)
-                out.append(ScaleState(task.name, self.spec.seed, index, event, int(choice),
-                                      alphas, repeats))
+        states = decision_states(ctx.sim, task, ctx.base, self.spec, ctx.rollout)
+        try:
+            for j, state in enumerate(states):
+                out.append(self._state(state, self.spec.index * self.spec.decisions + j,
+                                       task.name, policies, chooser))
+        finally:
+            states.close()
         return out
+
+    def _state(self, state: DecisionState, index: int, task: str,
+               policies: dict[str, TaskPolicy], chooser: TaskPolicy) -> ScaleState:
+        with state:
+            d = state.decision
+            choice, _ = chooser.choose(decision_vector(d, task, chooser.bounds,
+                                                       chooser.cfg.use_m))
+            alphas: dict[str, float] = {}
+            repeats: list[BranchGroup] = []
+            if choice != BASE:
+                z = np.array(d.z)
+                for name, p in policies.items():  # the same u*, each model's scale
+                    x = decision_vector(d, task, p.bounds, p.cfg.use_m)
+                    alphas[name] = p.gain(x, choice, lambda z=z: z)
+                u = chooser.residuals[choice - 1]
+                repeats = state.repeated([a * u for a in self.scales], self.repeats,
+                                         "multiscale", index)
+        return ScaleState(task, self.spec.seed, index, d.event, int(choice), alphas, repeats)
 
 
 def scale_figures(state: ScaleState, cfg: ViTaRConfig) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import copy
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -151,7 +151,14 @@ def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
             eligible.append((step, "touching"))
 
     progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, note)
-    candidates = eligible or [(s, "any") for s in range(max(1, progress.steps))]
+    return _draw(task, spec, eligible, progress.steps)
+
+
+def _draw(task: Task, spec: GroupSpec, eligible: list[tuple[int, str]], steps: int
+          ) -> list[tuple[int, str]]:
+    """Up to spec.decisions of the eligible (step, event) points (any step if none is),
+    drawn from the seed's own stream, in step order."""
+    candidates = eligible or [(s, "any") for s in range(max(1, steps))]
     rng = task_rng(task.name, spec.seed, "decision")
     if spec.decisions == 1:  # one draw, as the rule has always made it
         return [candidates[int(rng.choice(len(candidates)))]]
@@ -160,17 +167,67 @@ def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
     return [candidates[i] for i in sorted(picked)]
 
 
+def decision_states(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
+                    cfg: RolloutConfig) -> Iterator["DecisionState"]:
+    """The decision points of decision_points, each as a held DecisionState, in step order
+    (the caller enters each one; the generator releases what it still holds when closed).
+
+    With the contact-event rule, one run of the base holds every event's state as it
+    passes, and the drawn ones are used: the points are few, and running the base again
+    from the reset to each one cost up to a sixth of a task's collection (put_bottle).
+    The states are the same: an episode is a pure function of its seed, and every branch
+    restores its state before it runs. The touching rule (a point at most steps) and a run
+    with no event (any step may be drawn) reach each drawn point from the reset instead."""
+    if spec.rule != "contact_events":
+        for step, kind in decision_points(sim, task, base, spec, cfg):
+            yield DecisionState(sim, task, base, spec, cfg, step, kind)
+        return
+    held: list[DecisionState] = []
+    try:
+        ep = start_episode(sim, task, base, spec.seed, cfg)
+        events = ContactEvents(spec.events, task.decision_events)
+        progress, stop = Progress(), None
+        while progress.steps < task.horizon - 1 and stop is None:
+            obs = observe(sim, task, ep)
+            kind = events.update(lambda obs=obs: obs.tactile.m)
+            if kind:  # held before the base acts on this observation, as a replay would be
+                held.append(DecisionState.here(sim, task, spec, cfg, progress.steps, obs, ep,
+                                               base, kind))
+            chunk = as_chunk(base.act(obs))
+            stop = execute(sim, task, ep, chunk[0], cfg, progress)
+        eligible = [(state.steps, state.decision.event) for state in held]
+        drawn = _draw(task, spec, eligible, progress.steps)
+        if not held:  # no event: the drawn steps are reached from the reset
+            for step, kind in drawn:
+                yield DecisionState(sim, task, base, spec, cfg, step, kind)
+            return
+        chosen = {eligible.index(point) for point in drawn}
+        for i in sorted(chosen):
+            yield held[i]
+    finally:
+        for state in held:
+            state.__exit__()  # idempotent: a yielded state has usually been exited already
+
+
 def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                    cfg: RolloutConfig) -> list[BranchGroup]:
-    return [collect_group(sim, task, base, spec, cfg, step, kind, spec.index * spec.decisions + j)
-            for j, (step, kind) in enumerate(decision_points(sim, task, base, spec, cfg))]
+    states = decision_states(sim, task, base, spec, cfg)
+    try:
+        return [_group(state, spec, spec.index * spec.decisions + j)
+                for j, state in enumerate(states)]
+    finally:
+        states.close()
 
 
 def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                   cfg: RolloutConfig, step: int, event: str, index: int) -> BranchGroup:
     """The group at `step` of the base's run on spec.seed: every choice from one state."""
-    with DecisionState(sim, task, base, spec, cfg, step, event) as state:
-        group = BranchGroup(task.name, index, spec.seed, state.decision)
+    return _group(DecisionState(sim, task, base, spec, cfg, step, event), spec, index)
+
+
+def _group(state: "DecisionState", spec: GroupSpec, index: int) -> BranchGroup:
+    with state:
+        group = BranchGroup(state.task.name, index, spec.seed, state.decision)
         for k, delta in enumerate(state.choices(spec.residuals)):
             group.branches.append(state.branch(k, delta))
     return group
@@ -193,10 +250,24 @@ class DecisionState:
 
     def __init__(self, sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                  cfg: RolloutConfig, step: int, event: str) -> None:
-        self.sim, self.task, self.spec, self.cfg = sim, task, spec, cfg
+        """The point `step` of the base's run, reached from the reset."""
         ep = start_episode(sim, task, base, spec.seed, cfg)
-        self.steps = follow_base(sim, task, ep, base, cfg, step).steps
-        self.obs = observe(sim, task, ep)
+        steps = follow_base(sim, task, ep, base, cfg, step).steps
+        self._hold(sim, task, spec, cfg, steps, observe(sim, task, ep), ep, base, event)
+
+    @classmethod
+    def here(cls, sim: SimAdapter, task: Task, spec: GroupSpec, cfg: RolloutConfig,
+             steps: int, obs: Observation, ep, base: BasePolicy, event: str
+             ) -> "DecisionState":
+        """The point a run of the base is at now (`obs` seen, the base not yet asked)."""
+        state = cls.__new__(cls)
+        state._hold(sim, task, spec, cfg, steps, obs, ep, base, event)
+        return state
+
+    def _hold(self, sim: SimAdapter, task: Task, spec: GroupSpec, cfg: RolloutConfig,
+              steps: int, obs: Observation, ep, base: BasePolicy, event: str) -> None:
+        self.sim, self.task, self.spec, self.cfg = sim, task, spec, cfg
+        self.steps, self.obs = steps, obs
         self._saved = _fork(ep, base)  # episode and base state, restored with the engine
         probe = base.fork()  # forks are closed after use: a remote base's are server sessions
         self.decision = Decision(self.steps, task.horizon, self.obs.tactile.m.tolist(),
@@ -207,6 +278,7 @@ class DecisionState:
         self._snap = sim.snapshot()
         self._before, self._touch = sim.state().pose_vector(), _touching(sim)
         self._budget = min(spec.max_chunks, spec.intervention_chunks + spec.continuation_chunks)
+        self._open = True
 
     @staticmethod
     def choices(residuals) -> list[np.ndarray]:
@@ -245,8 +317,10 @@ class DecisionState:
         return self
 
     def __exit__(self, *_exc) -> None:
-        self._saved[1].close()
-        self.sim.release(self._snap)
+        if self._open:  # once: decision_states releases what its caller did not enter
+            self._open = False
+            self._saved[1].close()
+            self.sim.release(self._snap)
 
 
 def _fork(ep, base: BasePolicy) -> tuple[Any, BasePolicy]:
