@@ -21,6 +21,21 @@ from harness.tasks import TASKS
 from methods.vitar.dictionary import safety_bounds
 
 
+class CountingBase(ScriptedReference):
+    """The scripted reference with a state of its own that shapes its chunks (as a temporal
+    ensemble does): each chunk's gripper is shifted by how often it was asked before."""
+
+    def begin_episode(self, info, privileged, chunk_size) -> None:
+        super().begin_episode(info, privileged, chunk_size)
+        self.asked = 0
+
+    def act(self, obs):
+        chunk = np.array(super().act(obs), dtype=float)
+        chunk[:, 6] += 1e-4 * self.asked
+        self.asked += 1
+        return chunk
+
+
 @pytest.fixture(scope="module")
 def sim():
     s = make_sim("pybullet")
@@ -35,15 +50,17 @@ def spec(task: str, seed: int) -> GroupSpec:
                      decisions=3, rule="contact_events")
 
 
-@pytest.mark.parametrize("task,seed", [("lift_can", 1002), ("put_bottle", 1002)])
-def test_one_run_gives_the_groups_a_run_per_point_gives(sim, task, seed):
+@pytest.mark.parametrize("task,seed,base", [("lift_can", 1002, ScriptedReference),
+                                            ("put_bottle", 1002, ScriptedReference),
+                                            ("lift_can", 1002, CountingBase)])
+def test_one_run_gives_the_groups_a_run_per_point_gives(sim, task, seed, base):
     t, cfg = TASKS.get(task)(), RolloutConfig()
     s = spec(task, seed)
-    points = decision_points(sim, t, ScriptedReference(), s, cfg)
+    points = decision_points(sim, t, base(), s, cfg)
     assert len(points) > 1  # more than one point: the later ones are where the run is reused
-    replayed = [collect_group(sim, t, ScriptedReference(), s, cfg, step, kind, j).to_dict()
+    replayed = [collect_group(sim, t, base(), s, cfg, step, kind, j).to_dict()
                 for j, (step, kind) in enumerate(points)]
-    one_run = [g.to_dict() for g in collect_groups(sim, t, ScriptedReference(), s, cfg)]
+    one_run = [g.to_dict() for g in collect_groups(sim, t, base(), s, cfg)]
     assert [(g["decision"]["step"], g["decision"]["event"]) for g in one_run] == points
     assert one_run == replayed
 
