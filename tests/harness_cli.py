@@ -10,11 +10,13 @@ errors included. Both are restored afterwards, so a call leaves the test process
 
 `isolated=True` runs a real subprocess: for what only a process shows (the entry point
 itself, output the engines print below Python, a run that must not share this process's
-Ray), and for a `timeout`.
+Ray). An in-process call past its `timeout` dumps every thread's traceback and ends the
+test worker (faulthandler), so a hang fails its test instead of stalling the suite.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import io
 import os
 import subprocess
@@ -33,11 +35,11 @@ def harness(*args: str, cwd: Path, env_extra: dict | None = None, timeout: float
         return subprocess.run([sys.executable, "-m", "harness", *args], cwd=cwd, env=env,
                               capture_output=True, text=True, timeout=timeout,
                               input=input_text if input_text is not None else "")
-    return _in_process(list(args), Path(cwd), env, input_text or "")
+    return _in_process(list(args), Path(cwd), env, input_text or "", timeout)
 
 
-def _in_process(args: list[str], cwd: Path, env: dict[str, str], input_text: str
-                ) -> subprocess.CompletedProcess:
+def _in_process(args: list[str], cwd: Path, env: dict[str, str], input_text: str,
+                timeout: float) -> subprocess.CompletedProcess:
     from harness.cli import main
 
     saved_env, saved_cwd, saved_stdin = dict(os.environ), os.getcwd(), sys.stdin
@@ -46,6 +48,7 @@ def _in_process(args: list[str], cwd: Path, env: dict[str, str], input_text: str
     os.environ.update(env)
     os.chdir(cwd)
     sys.stdin = io.StringIO(input_text)
+    faulthandler.dump_traceback_later(timeout, exit=True)
     try:
         with redirect_stdout(out), redirect_stderr(err):
             try:
@@ -58,6 +61,7 @@ def _in_process(args: list[str], cwd: Path, env: dict[str, str], input_text: str
                 traceback.print_exc()
                 code = 1
     finally:
+        faulthandler.cancel_dump_traceback_later()
         sys.stdin = saved_stdin
         os.chdir(saved_cwd)
         os.environ.clear()
