@@ -6,7 +6,8 @@ before it does anything; the CLI tests made ~50 such calls, a third of `make tes
 process those imports are paid once per test worker. The call still sees what a user's
 shell gives it: its own working directory, environment (without the caller's
 MLFLOW_TRACKING_URI), stdin, stdout and stderr, and an exit status, SystemExit and uncaught
-errors included. Both are restored afterwards, so a call leaves the test process as it found it.
+errors included. The environment, cwd and stdin are put back afterwards; what a command sets
+process-wide beyond them (the trainers' torch deterministic mode and thread count) stays.
 
 `isolated=True` runs a real subprocess: for what only a process shows (the entry point
 itself, output the engines print below Python, a run that must not share this process's

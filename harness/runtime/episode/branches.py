@@ -108,13 +108,16 @@ def _touching(sim: SimAdapter) -> tuple[tuple[str, ...], ...]:
 def follow_base(sim: SimAdapter, task: Task, ep, base: BasePolicy, cfg: RolloutConfig,
                 limit: int,
                 before_step: Callable[[int, Observation, ActionChunk | np.ndarray], None]
-                | None = None
-                ) -> Progress:
+                | None = None,
+                seen: Callable[[int, Observation], None] | None = None) -> Progress:
     """Execute the base's first action per decision until `limit` steps or a stop;
-    before_step(step, obs, chunk) sees each decision before its action runs."""
+    seen(step, obs) sees each observation before the base is asked (the state a decision
+    point holds), before_step(step, obs, chunk) each decision before its action runs."""
     progress, stop = Progress(), None
     while progress.steps < limit and stop is None:
         obs = observe(sim, task, ep)
+        if seen is not None:
+            seen(progress.steps, obs)
         chunk = as_chunk(base.act(obs))  # lazy: most steps only run its first action
         if before_step is not None:
             before_step(progress.steps, obs, chunk)
@@ -132,25 +135,34 @@ def base_chunks(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
     return out
 
 
+def _decision_test(sim: SimAdapter, task: Task, spec: GroupSpec
+                   ) -> Callable[[Observation], str | None]:
+    """The rule's test of each observation of a run, in order: what makes it a decision
+    point (a contact event, "touching"), or None."""
+    if spec.rule == "contact_events":
+        events = ContactEvents(spec.events, task.decision_events)
+        return lambda obs: events.update(lambda: obs.tactile.m)
+
+    def touching(_obs: Observation) -> str | None:
+        touch = _touching(sim)
+        return "touching" if set(touch[0]) & set(touch[1]) else None
+    return touching
+
+
 def decision_points(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                     cfg: RolloutConfig) -> list[tuple[int, str]]:
     """The (step, event) decision points of the base's run on spec.seed, up to
     spec.decisions of them, drawn from the seed's own stream, in step order."""
     ep = start_episode(sim, task, base, spec.seed, cfg)
     eligible: list[tuple[int, str]] = []
-    events = ContactEvents(spec.events, task.decision_events)
+    test = _decision_test(sim, task, spec)
 
-    def note(step: int, obs: Observation, _chunk: np.ndarray) -> None:
-        if spec.rule == "contact_events":
-            kind = events.update(lambda: obs.tactile.m)
-            if kind:
-                eligible.append((step, kind))
-            return
-        touch = _touching(sim)
-        if set(touch[0]) & set(touch[1]):
-            eligible.append((step, "touching"))
+    def note(step: int, obs: Observation) -> None:
+        kind = test(obs)
+        if kind:
+            eligible.append((step, kind))
 
-    progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, note)
+    progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, seen=note)
     return _draw(task, spec, eligible, progress.steps)
 
 
@@ -185,25 +197,22 @@ def decision_states(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSp
     held: list[DecisionState] = []
     try:
         ep = start_episode(sim, task, base, spec.seed, cfg)
-        events = ContactEvents(spec.events, task.decision_events)
-        progress, stop = Progress(), None
-        while progress.steps < task.horizon - 1 and stop is None:
-            obs = observe(sim, task, ep)
-            kind = events.update(lambda obs=obs: obs.tactile.m)
-            if kind:  # held before the base acts on this observation, as a replay would be
-                held.append(DecisionState.here(sim, task, spec, cfg, progress.steps, obs, ep,
-                                               base, kind))
-            chunk = as_chunk(base.act(obs))
-            stop = execute(sim, task, ep, chunk[0], cfg, progress)
+        test = _decision_test(sim, task, spec)
+
+        def hold(step: int, obs: Observation) -> None:  # before the base is asked, as a replay
+            kind = test(obs)
+            if kind:
+                held.append(DecisionState.here(sim, task, spec, cfg, step, obs, ep, base, kind))
+
+        progress = follow_base(sim, task, ep, base, cfg, task.horizon - 1, seen=hold)
         eligible = [(state.steps, state.decision.event) for state in held]
         drawn = _draw(task, spec, eligible, progress.steps)
         if not held:  # no event: the drawn steps are reached from the reset
             for step, kind in drawn:
                 yield DecisionState(sim, task, base, spec, cfg, step, kind)
             return
-        chosen = {eligible.index(point) for point in drawn}
-        for i in sorted(chosen):
-            yield held[i]
+        for point in drawn:  # in step order, as held
+            yield held[eligible.index(point)]
     finally:
         for state in held:
             state.__exit__()  # idempotent: a yielded state has usually been exited already
@@ -213,8 +222,7 @@ def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpe
                    cfg: RolloutConfig) -> list[BranchGroup]:
     states = decision_states(sim, task, base, spec, cfg)
     try:
-        return [_group(state, spec, spec.index * spec.decisions + j)
-                for j, state in enumerate(states)]
+        return [_group(state, spec.index * spec.decisions + j) for j, state in enumerate(states)]
     finally:
         states.close()
 
@@ -222,13 +230,13 @@ def collect_groups(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpe
 def collect_group(sim: SimAdapter, task: Task, base: BasePolicy, spec: GroupSpec,
                   cfg: RolloutConfig, step: int, event: str, index: int) -> BranchGroup:
     """The group at `step` of the base's run on spec.seed: every choice from one state."""
-    return _group(DecisionState(sim, task, base, spec, cfg, step, event), spec, index)
+    return _group(DecisionState(sim, task, base, spec, cfg, step, event), index)
 
 
-def _group(state: "DecisionState", spec: GroupSpec, index: int) -> BranchGroup:
+def _group(state: "DecisionState", index: int) -> BranchGroup:
     with state:
-        group = BranchGroup(state.task.name, index, spec.seed, state.decision)
-        for k, delta in enumerate(state.choices(spec.residuals)):
+        group = BranchGroup(state.task.name, index, state.spec.seed, state.decision)
+        for k, delta in enumerate(state.choices(state.spec.residuals)):
             group.branches.append(state.branch(k, delta))
     return group
 
