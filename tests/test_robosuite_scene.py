@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from adapters.robosuite.builder import VIEW_CAMERA, SceneModel, compose_robot
+from adapters.robosuite.model_cache import ModelCache
 from adapters.robosuite.settings import RobosuiteSettings
 from harness.kernel.sim import AdapterConfig
 from harness.tasks import TASKS
@@ -46,3 +48,40 @@ def test_scene_text_is_the_whole_trees(task_name):
     for seed in (0, 1):
         scene = task.scene(task.sample(task_rng(task.name, seed, "reset")))
         assert model.xml(template, scene) == whole_tree_xml(model, template, scene)
+
+
+def model_fields(model) -> dict:
+    """Every array of a compiled MuJoCo model and of its option, visual and statistic
+    structs: two models with equal fields simulate alike, bit for bit."""
+    out = {}
+    for owner, prefix in ((model, ""), (model.opt, "opt."), (model.vis, "vis."),
+                          (model.stat, "stat.")):
+        for name in dir(owner):
+            if name.startswith("_"):
+                continue
+            try:
+                value = getattr(owner, name)
+            except Exception:  # noqa: BLE001 - a binding attribute that is not a field
+                continue
+            if isinstance(value, (np.ndarray, float, int)) and not isinstance(value, bool):
+                out[prefix + name] = np.array(value)
+    return out
+
+
+@pytest.mark.parametrize("task_name", TASKS.names())
+def test_a_cached_model_patched_for_a_scene_equals_its_fresh_compile(task_name):
+    """The model cache (adapters/robosuite/model_cache.py) sets a reused model's body
+    frames and masses: every field must be what compiling the scene's text gives."""
+    import mujoco
+
+    engine, config = RobosuiteSettings(), AdapterConfig()
+    template = compose_robot(engine, config.gripper)
+    texts = SceneModel(engine, config.pad_torsion_length)
+    task, cache = TASKS.get(task_name)(), ModelCache(mujoco)
+    for seed in range(6):
+        xml = texts.xml(template, task.scene(task.sample(task_rng(task.name, seed, "reset"))))
+        got = model_fields(cache.model(xml))
+        want = model_fields(mujoco.MjModel.from_xml_string(xml))
+        assert got.keys() == want.keys()
+        assert not [k for k in want if not np.array_equal(got[k], want[k])]
+    assert cache.patched >= 3  # every task's scenes share their pose-free text mostly

@@ -1,8 +1,10 @@
 """robosuite 1.5 / MuJoCo adapter runtime (`sim=robosuite`): the engine hooks of the contract.
 
-Each episode compiles a fresh MjModel from builder.py's MJCF, so an episode never depends on
-the one before. The arm runs the control law every adapter uses (a DLS step from the
-measured state, then a stiff joint PD with MuJoCo's own gravity and Coriolis compensation),
+Each episode's MjModel is what builder.py's MJCF compiles to, so an episode never depends
+on the one before; a scene that differs from a recent one only in body poses and masses
+reuses that compiled model with them set (model_cache.py: equal to a fresh compile, bit
+for bit). The arm runs the control law every adapter uses (a DLS step from the measured
+state, then a stiff joint PD with MuJoCo's own gravity and Coriolis compensation),
 not robosuite's OSC controller (README.md beside this file has the measured cost). So there
 is no robosuite controller state to save: snapshot/restore is MuJoCo's full integration
 state (mj_getState) plus the arm set-point, which is exact.
@@ -18,6 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from adapters.robosuite.builder import VIEW_CAMERA, SceneModel, compose_robot
+from adapters.robosuite.model_cache import ModelCache
 from adapters.robosuite.settings import RobosuiteSettings
 from harness.kernel import scipy_rotation as sr
 from harness.kernel.engine_hooks import Kinematics, RawContact
@@ -46,13 +49,14 @@ class RobosuiteAdapter(SimAdapter):
         self._mj = mujoco
         self._template = compose_robot(self.engine, self.config.gripper)
         self._scene_model = SceneModel(self.engine, self.config.pad_torsion_length)
+        self._models = ModelCache(mujoco)
         self.model = self.data = None
         self._renderers: dict[tuple[int, int], Any] = {}
 
     # ------------------------------------------------------------------ build
     def _build(self, scene: Scene) -> None:
         mj = self._mj
-        self.model = mj.MjModel.from_xml_string(self._scene_model.xml(self._template, scene))
+        self.model = self._models.model(self._scene_model.xml(self._template, scene))
         self.data = mj.MjData(self.model)
         m = self.model
         self._arm_qpos = [m.joint(f"robot0_joint{i}").qposadr[0] for i in range(1, 8)]
