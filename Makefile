@@ -9,6 +9,9 @@ install:
 	bash scripts/install-vulkan.sh
 	bash scripts/install-browser.sh
 	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test,rl,ray]'
+	# robomimic's loader reads the demonstrations in a test; its own requirements
+	# (egl_probe, torchvision) are not needed for that and do not install here
+	$(PYTHON) -m pip install $(PIP_FLAGS) --no-deps robomimic==0.3.0
 
 run: install            ## the main job: ViTaR on the univtac suite, PyBullet
 	harness run suite=univtac method=vitar

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from harness.runtime.episode.protocol import seed_range
 from tests.harness_cli import harness
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -180,6 +181,8 @@ def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
     report = json.loads(report_path.read_text())
     cells = {(c["sim"], c["task"], c["method"]) for c in report["cells"]}
     assert cells == {("pybullet", "lift_can", "expert"), ("pybullet", "lift_can", "reference")}
+    # calibration seeds unless the evaluation cohort is asked for
+    assert all(seed_range(s) == "calibration" for c in report["cells"] for s in c["seeds"])
     assert report["adapters"]["pybullet"]["restore_error"] < 1e-6
     assert "| lift_can | pybullet |" in res.stdout
 
@@ -193,7 +196,10 @@ def test_parity_report_covers_every_cell_and_is_logged(tmp_path):
 def test_parity_rejects_unknown_settings(tmp_path):
     res = harness("parity", "simz=[pybullet]", cwd=tmp_path)
     assert res.returncode == 2, res.stderr
-    assert "unknown parity setting 'simz'; valid: episodes, output_dir" in res.stderr
+    assert "unknown parity setting 'simz'; valid: cohort, episodes, output_dir" in res.stderr
+    res = harness("parity", "cohort=eval", cwd=tmp_path)
+    assert res.returncode == 2 and "unknown cohort 'eval'; valid: calibration, evaluation" \
+        in res.stderr
 
 
 @pytest.mark.slow

@@ -85,16 +85,6 @@ def test_runs_without_shared_seeds_or_tasks_are_an_error_naming_them():
         compare_records(runs({"a": [True]}), b)
 
 
-def test_a_scaled_perception_error_is_the_same_stream_scaled():
-    from harness.bases.scripted import ScriptedSettings, _ScaledNormal
-
-    plain = np.random.default_rng(3).normal(0.0, 0.5, size=4)
-    scaled = _ScaledNormal(np.random.default_rng(3), 2.0).normal(0.0, 0.5, size=4)
-    assert np.array_equal(2.0 * plain, scaled)
-    with pytest.raises(ValueError, match="perception_noise"):
-        ScriptedSettings(perception_noise=-1.0)
-
-
 DEGRADABLE = ["tasks=[pull_out_key]", "episodes=12", "progress_bar=false", "videos=0"]
 
 

@@ -3,6 +3,8 @@ expert's own episodes, in robomimic's layout, cached, and nothing a camera could
 
 from __future__ import annotations
 
+import json
+
 import h5py
 import numpy as np
 import pytest
@@ -10,7 +12,6 @@ import pytest
 from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import METHODS
 from harness.runtime.episode.method_api import TrainContext
-from harness.runtime.episode.perception import object_estimate
 from harness.runtime.episode.protocol import train_seed
 from harness.runtime.episode.rollout import run_episode
 from harness.runtime.episode.simulator import make_sim
@@ -87,16 +88,27 @@ def test_demonstrations_are_reused_not_recorded_again(recorded, tmp_path):
         collect_demos(ctx, TASK, 0)
 
 
-def test_the_object_estimate_is_seeded_per_step_and_close_to_the_truth():
-    sim = make_sim("pybullet")
-    try:
-        task = TASKS.get(TASK)()
-        task.reset(sim, 3)
-        a, b = object_estimate(sim, TASK, 3, 5), object_estimate(sim, TASK, 3, 5)
-        np.testing.assert_array_equal(a, b)  # a restored branch sees the same estimate
-        assert not np.array_equal(a, object_estimate(sim, TASK, 3, 6))  # fresh every step
-        can = sim.state().bodies["can"].pose
-        assert len(a) == 7 and np.linalg.norm(a[:3] - can.p) < 0.01
-        assert np.isclose(np.linalg.norm(a[3:]), 1.0) and a[6] >= 0
-    finally:
-        sim.close()
+def test_robomimics_own_loader_reads_the_file_with_its_defaults(recorded):
+    """robomimic's SequenceDataset as its training scripts build it (next_obs loaded), and
+    the env metadata its FileUtils.get_env_metadata_from_dataset reads (that module itself
+    needs torchvision, not installed here; it reads data.attrs["env_args"] as JSON)."""
+    from robomimic.utils.dataset import SequenceDataset
+
+    _, path, _, _ = recorded
+    keys = ("robot0_eef_pos", "object", "tactile_m")
+    data = SequenceDataset(str(path), obs_keys=keys, dataset_keys=("actions", "rewards",
+                                                                   "dones"), seq_length=3)
+    demos, _ = load_demos(path)
+    first = demos[0]
+    item = data[0]
+    for key in keys:
+        np.testing.assert_allclose(item["obs"][key], first["obs"][key][:3])
+        np.testing.assert_allclose(item["next_obs"][key], first["obs"][key][1:4])
+    np.testing.assert_allclose(item["actions"], first["actions"][:3])
+    last = first["next_obs"]["robot0_eef_pos"][-1]  # after the last action: the end state
+    assert not np.array_equal(last, first["obs"]["robot0_eef_pos"][-1])
+    with h5py.File(path, "r") as f:
+        meta = json.loads(f["data"].attrs["env_args"])
+    assert meta["env_name"] == TASK and meta["type"] == 2
+    assert meta["env_kwargs"]["sim"] == "pybullet"
+    assert len(data) == sum(len(d["actions"]) for d in demos)

@@ -14,6 +14,7 @@ from harness.runtime.episode.protocol import eval_seed, load_realism, realism_of
 from harness.runtime.episode.rollout import RolloutConfig, observe, run_episode, start_episode
 from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
+from harness.tasks.perception import estimate_size
 from methods.reference import FrozenReference
 
 TASK_NAMES = TASKS.names()
@@ -67,6 +68,25 @@ def test_reference_returns_chunks_and_is_blind_to_contact(sim_for, sim_name, tas
     again = ScriptedReference()
     again.begin_episode(*_info(task, ep, sim), cfg.chunk_size)
     np.testing.assert_array_equal(again.act(obs), chunk)
+
+
+@pytest.mark.parametrize("sim_name,task_name", CELLS)
+def test_the_reference_believes_what_objects_reports_at_the_hand_over(sim_for, sim_name,
+                                                                      task_name):
+    """One perception model: the scripted base's beliefs are the scene estimate a
+    non-privileged policy reads at the hand-over, body for body and size for size."""
+    sim, task = sim_for(sim_name, task_name), TASKS.get(task_name)()
+    base = ScriptedReference()
+    ep = start_episode(sim, task, base, 1_000_002, RolloutConfig())
+    obs = observe(sim, task, ep)
+    assert obs.step == 0
+    assert base.belief.same_as(obs.scene_estimate())
+    np.testing.assert_array_equal(obs.objects(), base.belief.vector())
+    assert set(base.belief.poses) == set(sim.state().bodies) - {"table"}
+    assert set(base.belief.sizes) == set(task.perception.sizes)
+    assert obs.objects().shape == (estimate_size(task),)
+    if task.believed_in_hand(ep.params) is not None:  # held from the hand-over on
+        assert task.held_in_hand(sim, ep) is not None
 
 
 @pytest.mark.parametrize("sim_name,task_name", CELLS)

@@ -72,7 +72,7 @@ AT_CONTACT = [
     ("insert_tube", 1002, 4, 0, -1),  # the rim, felt as shear: the tube moved across
     ("insert_HDMI", 1002, 0, 4, +1),  # the plug's tilt in the hand, felt at the grasp
     ("put_bottle", 1007, 4, 2, -1),  # the bottle loads the pads as it is lifted
-    ("pull_out_key", 1003, 10, 2, +1),  # the grip settling on the bow as the key turns
+    ("pull_out_key", 1022, 11, 2, +1),  # the grip settling on the bow as the key turns
 ]
 
 

@@ -32,8 +32,9 @@ def branch(choice, success=False, progress=0.0, unsafe=False, retention=1.0, err
 def decision(m0: float = 0.0) -> Decision:
     m = [0.0] * 21
     m[0] = m0
+    scene = [0.5, 0.0, 0.03, 0.0, 0.0, 0.0, 1.0, 0.05]  # the can's pose and diameter
     return Decision(3, 100, m, [0.0] * 45, [0.5, 0.0, 0.1, 0, 0, 0, 1, 0.02, 0.02],
-                    [[0.0] * 6 + [0.02]] * 8, 0.02)
+                    [[0.0] * 6 + [0.02]] * 8, 0.02, scene=scene)
 
 
 def group(branches, m0: float = 0.0, index: int = 0) -> BranchGroup:

@@ -1,13 +1,18 @@
-"""`harness parity`: is a result an artefact of one physics engine?
+"""`harness parity`: is a result an artefact of one physics engine, and is each task's
+reference in its difficulty band?
 
-For every task and simulator, the expert and the reference run on the same evaluation
-seeds; the report gives success per cell, each adapter's restore error (mid-grasp, max
-pose error after 20 replayed steps) and its speed (raw adapter vs through the harness),
-prints the table, writes parity.json and logs both to MLflow (experiment `parity`).
+For every task and simulator, the expert and the reference run on the same starts: the
+calibration seeds by default (where choices about tasks are made: a task's errors are
+sized there), the evaluation cohort only with `cohort=evaluation` (to report, untuned,
+the figure the tables are read from). The report gives success per cell, each adapter's
+restore error (mid-grasp, max pose error after 20 replayed steps) and its speed (raw
+adapter vs through the harness), prints the table, writes parity.json and logs both to
+MLflow (experiment `parity`).
 
     harness parity                                   # every sim and task, 100 episodes
     harness parity sims=[pybullet,maniskill] episodes=20 tasks=[lift_can]
     harness parity publish=docs/results/parity.md    # ... and the table, stamped, there
+    harness parity cohort=evaluation                 # the evaluation seeds (explicitly)
 """
 
 from __future__ import annotations
@@ -24,7 +29,12 @@ from harness.commandline.command import Command
 from harness.commandline.compose import check_names
 from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import SIMS
-from harness.runtime.episode.protocol import eval_seed, load_realism, realism_of_task
+from harness.runtime.episode.protocol import (
+    calibration_seed,
+    eval_seed,
+    load_realism,
+    realism_of_task,
+)
 from harness.runtime.episode.simulator import make_sim
 from harness.runtime.execution import executors
 from harness.runtime.execution.jobs import EpisodeJob
@@ -32,12 +42,16 @@ from harness.runtime.execution.worker import WorkerSpec
 from harness.tasks import TASKS
 
 METHODS = ("expert", "reference")
+BAND = (0.10, 0.60)  # the reference's target success: touch has room, and it is not hopeless
+COHORTS = {"calibration": calibration_seed, "evaluation": eval_seed}
 PARITY_NOTES = """Every task in every simulator, the privileged expert and the frozen
-contact-blind reference on the same evaluation starts (seeds 1,000,000 on), each task under
-its suite's realism profile. Targets: expert >= 90%, reference 10-60%. Stop reasons:
-`slip` (in-hand slip past the task's limit), `dropped`, `toppled`, `misplaced` (let go away
-from the goal), `press` (gel press over 8 mm), `horizon` (out of actions). Restore error:
-max pose-vector error after restoring a mid-grasp snapshot and replaying 20 steps."""
+contact-blind reference on the same starts (the cohort the heading names: calibration
+seeds 2,000,000 on, where task difficulty is chosen, or evaluation seeds 1,000,000 on),
+each task under its suite's realism profile. Targets: expert >= 90%, reference 10-60%
+(`band`). Stop reasons: `slip` (in-hand slip past the task's limit), `dropped`, `toppled`,
+`misplaced` (let go away from the goal), `press` (gel press over 8 mm), `horizon` (out of
+actions). Restore error: max pose-vector error after restoring a mid-grasp snapshot and
+replaying 20 steps."""
 
 
 @dataclass
@@ -45,13 +59,15 @@ class ParityConfig(StoreSettings, PublishSettings):
     sims: list[str] = field(default_factory=SIMS.names)
     tasks: list[str] = field(default_factory=TASKS.names)
     episodes: int = 100
-    seed: int = 0
+    seed: int = 0  # the cohort's number within its range
+    cohort: str = "calibration"  # or "evaluation": the cohort the tables are read from
     workers: int | None = None
 
     def validate(self) -> None:
         super().validate()
         check_names(SIMS, self.sims)
         check_names(TASKS, self.tasks)
+        self.check_choice("cohort", COHORTS)
         self.check_int("episodes")
         self.check_int("workers", optional=True)
 
@@ -75,7 +91,8 @@ def run_parity(cfg: ParityConfig, echo=print) -> Path:
     for sim in cfg.sims:
         adapters[sim] = measure_adapter(sim)
         for profile, tasks in profiles.items():
-            specs = [EpisodeJob(t, i, eval_seed(cfg.seed, i)) for t in tasks
+            seed_of = COHORTS[cfg.cohort]
+            specs = [EpisodeJob(t, i, seed_of(cfg.seed, i)) for t in tasks
                      for i in range(cfg.episodes)]
             for method in METHODS:
                 spec = WorkerSpec(sim=sim, method=method, realism=load_realism(profile))
@@ -92,8 +109,8 @@ def run_parity(cfg: ParityConfig, echo=print) -> Path:
     _log(cfg, report, out_dir)
     echo(table)
     echo(f"parity report: {out_dir / 'parity.json'}")
-    cfg.publish_page("Parity: expert and reference in every simulator", table, PARITY_NOTES,
-                     echo)
+    cfg.publish_page(f"Parity: expert and reference in every simulator ({cfg.cohort} seeds)",
+                     table, PARITY_NOTES, echo)
     return out_dir / "parity.json"
 
 
@@ -104,6 +121,7 @@ def _cell(sim: str, task: str, method: str, profile: str, recs: list) -> dict:
     return {"sim": sim, "task": task, "method": method, "realism": profile, "successes": k,
             "episodes": n, "ci_low": lo, "ci_high": hi,
             "errors": sum(r.error is not None for r in recs),
+            "seeds": [min(r.seed for r in recs), max(r.seed for r in recs)] if recs else [],
             "failures": dict(stops.most_common()),
             "steps_per_s": sum(r.steps for r in recs) / max(1e-9, sum(r.seconds for r in recs))}
 
@@ -111,9 +129,9 @@ def _cell(sim: str, task: str, method: str, profile: str, recs: list) -> dict:
 def format_parity(report: dict) -> str:
     cells = {(c["sim"], c["task"], c["method"]): c for c in report["cells"]}
     cfg = report["config"]
-    rows = ["| task | sim | profile | expert | reference | reference failures | restore error "
-            "| raw steps/s | harness steps/s |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| task | sim | profile | expert | reference | band | reference failures "
+            "| restore error | raw steps/s | harness steps/s |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for task in cfg["tasks"]:
         for sim in cfg["sims"]:
             e, r = cells[(sim, task, "expert")], cells[(sim, task, "reference")]
@@ -121,10 +139,15 @@ def format_parity(report: dict) -> str:
             fails = ", ".join(f"{k} {v}" for k, v in r.get("failures", {}).items()) or "-"
             rows.append(f"| {task} | {sim} | {r.get('realism', 'nominal')} | "
                         f"{e['successes']}/{e['episodes']} | "
-                        f"{r['successes']}/{r['episodes']} | {fails} | "
+                        f"{r['successes']}/{r['episodes']} | {_band(r)} | {fails} | "
                         f"{a['restore_error']:.1e} | "
                         f"{a['raw_steps_per_s']:.0f} | {r['steps_per_s']:.0f} |")
     return "\n".join(rows)
+
+
+def _band(cell: dict) -> str:
+    rate = cell["successes"] / max(1, cell["episodes"])
+    return "below" if rate < BAND[0] else ("above" if rate > BAND[1] else "in")
 
 
 def _log(cfg: ParityConfig, report: dict, out_dir: Path) -> None:

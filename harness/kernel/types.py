@@ -96,8 +96,9 @@ class Observation:
     contacts: dict[str, list[Contact]]  # raw engine contacts: privileged methods only, else {}
     _render: Callable[[str, int, int], np.ndarray] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
-    # the scene's bodies as a camera pose estimator sees them (harness.runtime.episode.perception)
-    _objects: Callable[[], np.ndarray] | None = None
+    # the scene as the task's camera-driven estimator sees it (harness.tasks.perception)
+    _estimate: Callable[[], Any] | None = None
+    _estimate_made: Any = field(default=None, repr=False)
     # Both pads' tactile reading (harness.tactile.sensor.TactileReading): images, markers
     # and the descriptors m and z, each computed only when read.
     tactile: Any = None
@@ -109,12 +110,20 @@ class Observation:
             raise RuntimeError("this observation was made without a renderer")
         return self._render(name, width, height)
 
+    def scene_estimate(self) -> Any:
+        """The task's scene estimate now (harness.tasks.perception.SceneEstimate: every
+        scene body's estimated pose, the task's estimated sizes): exactly what the scripted
+        base's beliefs were made from at the hand-over. Read it before the next step: it is
+        made when read, as the cameras are."""
+        if self._estimate is None:
+            raise RuntimeError("this observation was made without a scene estimate")
+        if self._estimate_made is None:
+            self._estimate_made = self._estimate()
+        return self._estimate_made
+
     def objects(self) -> np.ndarray:
-        """Every scene body's estimated pose (read it before the next step: it is made
-        when read, as the cameras are)."""
-        if self._objects is None:
-            raise RuntimeError("this observation was made without an object estimate")
-        return self._objects()
+        """The scene estimate as one vector (SceneEstimate.vector: poses, then sizes)."""
+        return self.scene_estimate().vector()
 
     def proprio(self) -> np.ndarray:
         r = self.robot

@@ -11,6 +11,7 @@ from pathlib import Path
 from harness.kernel.catalog import METHODS
 from harness.pipeline.plan import Plan
 from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.protocol import seed_use
 from harness.runtime.execution.executors import SerialSession, Session
 from harness.runtime.records.progress import job_label, tracked
 from harness.runtime.records.tracking import Tracker
@@ -51,7 +52,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest))
         echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
         try:
-            updates = method.learn(ctx)
+            with seed_use("training"):  # what it runs here itself, too, stays off evaluation
+                updates = method.learn(ctx)
         finally:
             session.close()
         report = {"updates": updates, "report": getattr(method, "report", {})}

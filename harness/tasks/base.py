@@ -24,6 +24,7 @@ from harness.kernel.scene import Body, Box, Scene, Shape
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, PADS
 from harness.policies import ScriptedPolicy, move_towards
+from harness.tasks.perception import Perception, SceneEstimate
 
 # The common finger servo's stiffness: scripts turn a grip force into a finger command.
 GRIP_STIFFNESS = GripperModel().stiffness
@@ -65,6 +66,9 @@ class Task(ABC):
     # the decision points of branch collection and of a deployed ViTaR. Each task keeps
     # the kinds where its touch-aware correction lies (chosen on training seeds).
     decision_events: tuple[str, ...] = ("grasp", "touch_onset", "touch_loss", "shear", "load")
+    # What the camera-driven estimator gets wrong about this task's scene
+    # (harness.tasks.perception): every non-privileged policy and the reference read it.
+    perception: Perception = Perception()
 
     # -------------------------------------------------------------- hooks
     @abstractmethod
@@ -90,10 +94,26 @@ class Task(ABC):
         """The privileged scripted expert, from the hand-over state (reads the world)."""
 
     @abstractmethod
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator
-                  ) -> ScriptedPolicy:
-        """The contact-blind reference: what a camera-driven policy believes (the true
-        scene through seeded perception error from `rng`), never contact."""
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        """The contact-blind reference. Its beliefs about the scene come only from `belief`,
+        the estimate at the hand-over (what `Observation.objects()` reports then), and its
+        own hand; `rng` is for its own guesses (never for perception). It never reads
+        contact; `sim` is given for its proprioception."""
+
+    def believed_in_hand(self, params: dict[str, Any]) -> Pose | None:
+        """The held object's body pose in the grasp frame where the grasp was meant to hold
+        it: while held, the estimator places it there, following the hand (an in-hand
+        offset is not seen). None: the held object stays in view (its true pose)."""
+        return None
+
+    def held_in_hand(self, sim: SimAdapter, ep: Episode) -> Pose | None:
+        """believed_in_hand while the held object is in the hand (a pad touches it and it
+        has not been set down), else None."""
+        if self.held_object is None or ep.data.get("released") \
+                or not self.touching_a_pad(sim, self.held_object):
+            return None
+        return self.believed_in_hand(ep.params)
 
     def early_stop(self, sim: SimAdapter, ep: Episode) -> str | None:
         """A reason to end the episode as unsafe, or None: by default, in-hand slip past

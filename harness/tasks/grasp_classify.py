@@ -39,6 +39,7 @@ from harness.kernel.geometry import Pose
 from harness.kernel.scene import Body, Box, Scene, Shape, TactileTexture
 from harness.tasks import TASKS
 from harness.tasks.base import TABLE, Episode
+from harness.tasks.perception import Perception, SceneEstimate
 from harness.tasks.placing import Placing, Spot
 
 HALF = 0.02  # the prism's half width (4 cm square)
@@ -59,6 +60,7 @@ class GraspClassify(Placing):
     horizon = 100
     # the texture is felt at the grasp, before the carry has chosen a side
     decision_events = ("grasp",)
+    perception = Perception(unseen=("texture",))  # rough and smooth look the same
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"rough": bool(rng.random() < 0.5),
@@ -79,9 +81,8 @@ class GraspClassify(Placing):
                           Pose(self.pad_centre(params, cls) - [0, 0, PAD_THICK]))
                      for cls in ("rough", "smooth"))
         prism = Body("object", (Shape(Box((HALF, HALF, HEIGHT / 2)), rgba=(0.85, 0.8, 0.6, 1.0)),),
-                     Pose.from_euler([params["x"], params["y"], HEIGHT / 2 + 0.001],
-                                     [0.0, 0.0, params["yaw"]]),
-                     mass=MASS, friction=0.6, texture=ROUGH if params["rough"] else None)
+                     self.scene_pose(params), mass=MASS, friction=0.6,
+                     texture=ROUGH if params["rough"] else None)
         return Scene(bodies=(TABLE, *pads, prism))
 
     def object_half_width(self, params: dict) -> float:
@@ -94,21 +95,25 @@ class GraspClassify(Placing):
         rot = Rotation.from_euler("z", params["yaw"]) * DOWN
         return Pose([params["x"], params["y"], HEIGHT * 0.6], rot.as_quat())
 
-    def nominal_base(self, params: dict) -> np.ndarray:
-        return np.array([params["x"], params["y"], 0.0])
+    def scene_pose(self, params: dict) -> Pose:
+        return Pose.from_euler([params["x"], params["y"], HEIGHT / 2 + 0.001],
+                               [0.0, 0.0, params["yaw"]])
 
     def spot(self, params: dict) -> Spot:
         return Spot(self.pad_centre(params, "rough" if params["rough"] else "smooth"),
                     carry_height=0.05)
 
-    def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
+    def believed_spot(self, ep: Episode, belief: SceneEstimate, rng: np.random.Generator
+                      ) -> Spot:
         # Contact-blind: the texture is not in the image, so the first guess is a coin flip.
-        guess = "rough" if rng.random() < 0.5 else "smooth"
-        return Spot(self.pad_centre(ep.params, guess), carry_height=0.05)
+        return self._believed_pad(belief, "rough" if rng.random() < 0.5 else "smooth")
 
-    def revise_spot(self, ep: Episode, spot: Spot, base_now: np.ndarray) -> Spot:
-        across = float(base_now[1] - ep.params["y"])
+    def _believed_pad(self, belief: SceneEstimate, cls: str) -> Spot:
+        # a pad's top centre in its estimated frame (the body is PAD_THICK below it)
+        return Spot(belief.poses[f"pad_{cls}"].apply([0.0, 0.0, PAD_THICK]), carry_height=0.05)
+
+    def revise_spot(self, belief: SceneEstimate, spot: Spot, base_now: np.ndarray) -> Spot:
+        across = float(base_now[1] - belief.poses["object"].p[1])  # from where it stood
         if abs(across) <= COMMIT_M:
             return spot
-        side = "rough" if across > 0 else "smooth"  # the rough pad is on the +y side
-        return Spot(self.pad_centre(ep.params, side), carry_height=spot.carry_height)
+        return self._believed_pad(belief, "rough" if across > 0 else "smooth")  # rough: +y

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from harness.tasks import TASKS
-from harness.tasks.insertion import Insertion, InsertionSpec
+from harness.tasks.insertion import Insertion, InsertionSpec, insertion_perception
 
 SPEC = InsertionSpec(
     peg_length=0.045, peg_half_width=(0.007, 0.00225), round_peg=False,
@@ -53,8 +53,9 @@ class InsertHDMI(Insertion):
     horizon = 80
     slip_limit = 0.03
     spec = SPEC
-    reference_hole_std = 0.001  # m: the socket is large and high-contrast in the image
-    reference_pitch_std = np.deg2rad(1.0)  # the camera's estimate of the plug's tilt in hand
+    # the socket is large and high-contrast in the image (1 mm); the plug's tilt in the
+    # hand is seen edge-on, to 1 degree
+    perception = insertion_perception(hole_std=0.001, peg_pitch_std=np.deg2rad(1.0))
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"slot_x": float(rng.uniform(-0.005, 0.005)),
@@ -62,6 +63,3 @@ class InsertHDMI(Insertion):
                 "offset_x": float(rng.uniform(-0.005, 0.005)),
                 "offset_y": float(rng.uniform(-0.005, 0.005)),
                 "pitch": float(np.deg2rad(rng.uniform(-10.0, 10.0)))}
-
-    def reference_peg_pitch(self, ep, rng: np.random.Generator) -> float:
-        return float(ep.params["pitch"] + rng.normal(0.0, self.reference_pitch_std))

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from harness.tasks import TASKS
-from harness.tasks.insertion import Insertion, InsertionSpec
+from harness.tasks.insertion import Insertion, InsertionSpec, insertion_perception
 
 INCLINE = np.deg2rad(30.0)
 
@@ -51,8 +51,8 @@ class InsertHole(Insertion):
     horizon = 100
     slip_limit = 0.04
     spec = SPEC
-    reference_hole_std = 0.0035  # m: the slot moves a lot; the camera's estimate of it
-    reference_incline_std = np.deg2rad(2.0)
+    # the slot moves a lot: the camera's estimate of it is off by 3.5 mm, 2 deg of incline
+    perception = insertion_perception(hole_std=0.0035, incline_std=np.deg2rad(2.0))
 
     def sample(self, rng: np.random.Generator) -> dict:
         signs = rng.choice([-1.0, 1.0], size=3)

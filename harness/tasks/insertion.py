@@ -36,6 +36,7 @@ from harness.kernel.sim import SimAdapter
 from harness.kernel.types import Observation
 from harness.policies import ScriptedPolicy
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
+from harness.tasks.perception import BodyError, Perception, SceneEstimate
 
 MAX_TURN = 0.05  # rad per action of the scripts: a faster turn flings a long peg in the pads
 
@@ -231,6 +232,18 @@ class InsertionScript(ScriptedPolicy):
         return self._turn_target[1]
 
 
+def insertion_perception(hole_std: float, incline_std: float = 0.0,
+                         peg_pitch_std: float = 0.0) -> Perception:
+    """A camera's hole estimate, off per episode in the hole's plane (and in its incline,
+    about the hole frame's y), and its estimate of the peg's tilt in the hand (about the
+    pads' closing axis, the peg body's y)."""
+    errors = {"block": BodyError(position_std=(hole_std, hole_std, 0.0),
+                                 angle_std=(0.0, incline_std, 0.0))}
+    if peg_pitch_std:
+        errors["peg"] = BodyError(angle_std=(0.0, peg_pitch_std, 0.0))
+    return Perception(bodies=errors)
+
+
 class Insertion(Task):
     """Base of the insertion tasks; subclasses set spec, name, horizon, slip_limit, sample."""
 
@@ -238,8 +251,7 @@ class Insertion(Task):
     held_object = "peg"
     # the grip at the grasp; the rim or chamfer meeting the tip shows as shear on the pads
     decision_events = ("grasp", "shear")
-    reference_hole_std = 0.0025  # m: a camera's hole estimate, per episode
-    reference_incline_std = 0.0  # rad: the same estimate's error in the hole's angle
+    perception = insertion_perception(hole_std=0.0025)  # m: a camera's hole estimate
 
     # Randomisation read by the shared code: slot_x, slot_y, incline, offset_x, offset_y,
     # pitch (the peg's tilt in the hand), start_tilt (how far the hand-over peg is from the
@@ -314,16 +326,18 @@ class Insertion(Task):
         return InsertionScript(self, ep, sim, self.hole(ep.params),
                                self.peg_in_hand(ep.params), speed=self.spec.expert_speed)
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        bias = rng.normal(0.0, self.reference_hole_std, size=2)  # in the hole's plane
-        angle = rng.normal(0.0, self.reference_incline_std) if self.reference_incline_std else 0.0
-        believed = (self.hole(ep.params) * Pose([bias[0], bias[1], 0.0]) *
-                    Pose(q=Rotation.from_euler("y", angle).as_quat()))
-        pitch = self.reference_peg_pitch(ep, rng)
-        return InsertionScript(self, ep, None, believed, peg_in_ee(self.spec, pitch),
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # the hole where the estimate puts the block (the block's frame is the hole's),
+        # the peg where the estimate puts it in the hand
+        hand = sim.perceived_robot().ee_pose
+        peg_in_hand = hand.inv() * belief.poses["peg"] * peg_body_offset(self.spec).inv()
+        return InsertionScript(self, ep, None, belief.poses["block"], peg_in_hand,
                                speed=self.spec.reference_speed)
 
-    def reference_peg_pitch(self, ep: Episode, rng: np.random.Generator) -> float:
-        """The reference's belief of the peg's tilt in the hand: straight, as the grasp
-        was commanded, unless a task says the camera sees some of it."""
-        return 0.0
+    def believed_in_hand(self, params: dict) -> Pose:
+        """The peg as the pre-phase put it between the pads: its tilt in the hand (insert_
+        HDMI's grasp pitch) is what the camera saw before the pads closed, up to the
+        task's error; how it settled as the pads caught it is not seen."""
+        return self.peg_in_hand(params) * peg_body_offset(self.spec)
+

@@ -41,6 +41,7 @@ from harness.policies import ScriptedPolicy, SpotRelease, move_towards
 from harness.tasks import TASKS
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, SetDownTask, scripted_servo
 from harness.tasks.lift_can import LiftCanScript, upright_target
+from harness.tasks.perception import Perception, SceneEstimate
 
 RADIUS, BODY_LEN, NECK_R, NECK_LEN = 0.03, 0.12, 0.012, 0.05
 LENGTH = BODY_LEN + NECK_LEN
@@ -116,6 +117,7 @@ class LiftBottle(SetDownTask):
     slip_limit = 0.05
     # the grip is set at the grasp; it settles and loads as the bottle is lifted and turned
     decision_events = ("grasp", "touch_onset", "shear")
+    perception = Perception(unseen=("mass",))  # the fill (0.15-0.45 kg) is not in the image
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"x": float(START[0] + rng.uniform(-0.01, 0.01)),
@@ -204,17 +206,21 @@ class LiftBottle(SetDownTask):
                                 lift_speed=0.015, turn_speed=0.08,
                                 axis_in_ee=self._neck_in_ee(ee, self.axis(sim)))
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        # believed: the bottle lies where the image shows it, grasped where the pre-phase
-        # aimed (its aim error unseen), turning rigidly with the hand; a fixed squeeze
-        # sized for a nominal bottle
-        grasp = self.grasp_pose(dict(ep.params, grasp_offset=0.0))
-        lying = self._lying(ep.params)
-        base_in_ee = grasp.inv().apply(lying.apply([0.0, 0.0, -LENGTH / 2]))
-        axis_in_ee = grasp.inv().rotate(lying.axis(2))
-        return LiftBottleScript(self, ep, None, base_in_ee, diameter=2 * RADIUS,
-                                squeeze=self.reference_squeeze, lift_speed=0.02,
-                                turn_speed=self.reference_turn_speed, axis_in_ee=axis_in_ee)
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # believed: the bottle where the estimate puts it in the hand (grasped where the
+        # pre-phase aimed), turning rigidly with the hand; a fixed squeeze sized for a
+        # nominal bottle
+        bottle_in_ee = sim.perceived_robot().ee_pose.inv() * belief.poses["bottle"]
+        return LiftBottleScript(self, ep, None, bottle_in_ee.apply([0.0, 0.0, -LENGTH / 2]),
+                                diameter=2 * RADIUS, squeeze=self.reference_squeeze,
+                                lift_speed=0.02, turn_speed=self.reference_turn_speed,
+                                axis_in_ee=bottle_in_ee.axis(2))
+
+    def believed_in_hand(self, params: dict) -> Pose:
+        """Lying where the image shows it, grasped where the pre-phase aimed (its aim
+        error along the bottle is not seen)."""
+        return self.grasp_pose(dict(params, grasp_offset=0.0)).inv() * self._lying(params)
 
     reference_squeeze = 0.012  # m of squeeze: 24 N per pad
     reference_turn_speed = 0.15  # rad per step: it believes the bottle turns rigidly

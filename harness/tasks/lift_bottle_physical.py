@@ -35,6 +35,7 @@ from harness.kernel.types import Observation
 from harness.policies import ScriptedPolicy, move_towards
 from harness.tasks import TASKS
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
+from harness.tasks.perception import Perception, SceneEstimate
 
 RADIUS, HEIGHT, FRICTION = 0.03, 0.14, 0.6
 BOTTLE_X = 0.5
@@ -94,6 +95,7 @@ class LiftBottlePhysical(Task):
     held_object = "bottle"
     slip_limit = 0.03
     reference_margin = 2.7  # the reference's grip over statics, for the nominal bottle
+    perception = Perception(unseen=("mass",))  # the fill is not in the image
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"mass": float(rng.uniform(0.15, 0.6)),
@@ -159,6 +161,9 @@ class LiftBottlePhysical(Task):
         return LiftHoldScript(self, ep, sim, grip_for_mass(ep.params["mass"]),
                               sim.state().robot.ee_pose.p[2])
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # it closes where its hand is, with a grip for a nominal bottle: the fill (mass)
+        # is not in the image
         return LiftHoldScript(self, ep, None, grip_for_mass(NOMINAL_MASS, self.reference_margin),
                               self.grasp_pose(ep.params).p[2])

@@ -39,6 +39,7 @@ from harness.kernel.types import GRIPPER_MAX, Observation
 from harness.policies import ScriptedPolicy, move_towards
 from harness.tasks import TASKS
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task, scripted_servo
+from harness.tasks.perception import BodyError, Perception, SceneEstimate, SizeError
 
 CAN_LENGTH = 0.11
 CAN_MASS = 0.35  # kg, a full 330 ml can
@@ -122,6 +123,12 @@ class LiftCan(Task):
     slip_limit = 0.05
     # the grip is set at the grasp; it settles, loads and slips as the can is lifted
     decision_events = ("grasp", "touch_onset", "shear", "touch_loss")
+    # A camera sees a can lying on its side, but judges its diameter poorly (pulled 60%
+    # towards the nominal 5 cm, 3 mm of error) and its heading (its body y is the world's
+    # vertical while it lies) to 2 deg.
+    perception = Perception(
+        bodies={"can": BodyError(angle_std=(0.0, np.deg2rad(2.0), 0.0))},
+        sizes={"diameter": SizeError("diameter", nominal=0.05, gain=0.4, std=0.003)})
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {
@@ -135,8 +142,7 @@ class LiftCan(Task):
     def scene(self, params: dict) -> Scene:
         r = params["diameter"] / 2.0
         can = SceneBody("can", (Shape(Cylinder(r, CAN_LENGTH), rgba=(0.8, 0.1, 0.1, 1.0)),),
-                        Pose.from_euler([params["x"], params["y"], r], [np.pi / 2, 0.0, 0.0]),
-                        mass=CAN_MASS, friction=CAN_FRICTION)
+                        self.scene_pose(params), mass=CAN_MASS, friction=CAN_FRICTION)
         return Scene(bodies=(TABLE, can))
 
     def grasp_pose(self, params: dict, height: float = 0.0) -> Pose:
@@ -179,10 +185,10 @@ class LiftCan(Task):
         return float(held * (0.5 * lift + 0.5 * upright))
 
     # -------------------------------------------------------------- policies
-    def _axis_in_ee(self, sim: SimAdapter, axis_world: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _axis_in_ee(ee: Pose, axis_world: np.ndarray) -> np.ndarray:
         """The can axis in the grasp frame, signed towards where the gripper points, so
         the turn continues the grasp's pitch (60-80 deg, not 100-120)."""
-        ee = sim.state().robot.ee_pose
         a = axis_world if axis_world @ ee.axis(2) >= 0 else -axis_world
         return ee.inv().rotate(a)
 
@@ -190,12 +196,23 @@ class LiftCan(Task):
         force = 25.0  # N per pad: ~3.6x the load a 0.35 kg can puts on mu = 0.5
         return LiftCanScript(self, ep, sim, ep.params["diameter"], force / GRIP_STIFFNESS,
                              lift_speed=0.015, turn_speed=0.08,
-                             axis_in_ee=self._axis_in_ee(sim, can_axis(sim)))
+                             axis_in_ee=self._axis_in_ee(sim.state().robot.ee_pose,
+                                                         can_axis(sim)))
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        d = ep.params["diameter"]
-        d_est = 0.05 + 0.4 * (d - 0.05) + rng.normal(0.0, 0.003)
-        lying = np.array([0.0, 1.0, 0.0])  # it knows the can lies on its side, roughly
-        lying = Rotation.from_euler("z", rng.normal(0.0, np.deg2rad(2.0))).apply(lying)
-        return LiftCanScript(self, ep, None, d_est, squeeze=0.009, lift_speed=0.02,
-                             turn_speed=0.10, axis_in_ee=self._axis_in_ee(sim, lying))
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # the can's size and axis as the estimate has them (the can's axis is its z)
+        hand = sim.perceived_robot().ee_pose
+        return LiftCanScript(self, ep, None, belief.sizes["diameter"], squeeze=0.009,
+                             lift_speed=0.02, turn_speed=0.10,
+                             axis_in_ee=self._axis_in_ee(hand, belief.poses["can"].axis(2)))
+
+    def believed_in_hand(self, params: dict) -> Pose:
+        """Lying where the scene put it, grasped across its middle as the pre-phase meant
+        to (its aim error along the can is not seen)."""
+        return self.grasp_pose(dict(params, grasp_offset=0.0)).inv() * self.scene_pose(params)
+
+    @staticmethod
+    def scene_pose(params: dict) -> Pose:
+        return Pose.from_euler([params["x"], params["y"], params["diameter"] / 2.0],
+                               [np.pi / 2, 0.0, 0.0])

@@ -19,6 +19,7 @@ from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, Observation
 from harness.policies import ScriptedPolicy, SpotRelease, move_towards
 from harness.tasks.base import GRIP_STIFFNESS, Episode, SetDownTask
+from harness.tasks.perception import SceneEstimate
 
 RELEASE_TOLERANCE = 0.004  # m: the base this close to the spot counts as set down on it
 
@@ -51,6 +52,7 @@ class PlaceScript(ScriptedPolicy):
         # The grasp's orientation is held all the way: a turn of the hand put in by another
         # policy (a residual) is turned back, not carried to the spot.
         self.hold_q = task.grasp_pose(ep.params).q
+        self.belief: SceneEstimate | None = None  # the reference's, from the hand-over
 
     def _release_grip(self) -> float:
         # The script tightens from the pre-phase's grip and holds its own; it opens only
@@ -70,7 +72,7 @@ class PlaceScript(ScriptedPolicy):
         if self.sim is not None:
             self.base_in_ee = ee.inv().apply(self.task.object_base(self.sim, self.ep))
         else:  # a camera policy re-decides where it is going from what it sees now
-            self.spot = self.task.revise_spot(self.ep, self.spot, ee.apply(self.base_in_ee))
+            self.spot = self.task.revise_spot(self.belief, self.spot, ee.apply(self.base_in_ee))
             self.release.spot = np.asarray(self.spot.base, dtype=float)
 
     def rule(self, ee: Pose, gripper_command: float) -> np.ndarray:
@@ -129,10 +131,12 @@ class Placing(SetDownTask):
         """The true spot."""
 
     @abstractmethod
-    def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
-        """Where the contact-blind reference thinks the spot is, from the first image."""
+    def believed_spot(self, ep: Episode, belief: SceneEstimate, rng: np.random.Generator
+                      ) -> Spot:
+        """Where the contact-blind reference thinks the spot is, from the hand-over's
+        estimate (`rng`: its own guesses)."""
 
-    def revise_spot(self, ep: Episode, spot: Spot, base_now: np.ndarray) -> Spot:
+    def revise_spot(self, belief: SceneEstimate, spot: Spot, base_now: np.ndarray) -> Spot:
         """The reference's spot at a decision, from where it sees the object now (its
         base, as it believes it hangs in the hand). By default the first belief stands."""
         return spot
@@ -202,13 +206,22 @@ class Placing(SetDownTask):
         return PlaceScript(self, ep, sim, self.spot(ep.params), base_in_ee, self.expert_speed,
                            self.grip_for(ep.params, self.expert_grip_force))
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        # believed: the object hangs straight below the grasp, where the grasp was aimed
-        base_in_ee = self.grasp_pose(ep.params).inv().apply(self.nominal_base(ep.params))
-        return PlaceScript(self, ep, None, self.believed_spot(ep, rng), base_in_ee,
-                           self.reference_speed,
-                           self.grip_for(ep.params, self.reference_grip_force))
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # the object where the estimate puts it in the hand, the spot from the estimate
+        hand = sim.perceived_robot().ee_pose
+        base = belief.poses["object"].apply([0.0, 0.0, -self.base_offset(ep.params)])
+        script = PlaceScript(self, ep, None, self.believed_spot(ep, belief, rng),
+                             hand.inv().apply(base), self.reference_speed,
+                             self.grip_for(ep.params, self.reference_grip_force))
+        script.belief = belief
+        return script
+
+    def believed_in_hand(self, params: dict) -> Pose:
+        """Standing where the scene put it, grasped where the pre-phase aimed."""
+        return self.grasp_pose(params).inv() * self.scene_pose(params)
 
     @abstractmethod
-    def nominal_base(self, params: dict) -> np.ndarray:
-        """The object's base centre where the scene put it (what a camera sees)."""
+    def scene_pose(self, params: dict) -> Pose:
+        """The object's body pose where the scene put it."""
+

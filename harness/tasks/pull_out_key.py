@@ -63,6 +63,7 @@ from harness.kernel.types import GRIPPER_MAX, Observation
 from harness.policies import ScriptedPolicy, move_towards
 from harness.tasks import TASKS
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
+from harness.tasks.perception import BodyError, Perception, SceneEstimate
 
 # Lock (slot frame: origin on the keyhole's axis at the top of the face plate, z up, x
 # towards the notch). All in metres.
@@ -247,7 +248,9 @@ class PullOutKey(Task):
     expert_turn = 0.06  # rad per step (1.2 rad/s)
     reference_force = 5.0  # N per pad: ~2x, enough to turn the key
     reference_turn_steps = 12  # the reference turns in a fixed 0.6 s, whatever the angle
-    reference_angle_std = np.deg2rad(7.0)  # the camera's estimate of the turn needed
+    # the camera sees the bow but not the bit inside the lock: its estimate of the key's
+    # angle about the keyhole (the key frame's z) is off by 7 deg per episode
+    perception = Perception(bodies={"lock/key": BodyError(angle_std=(0.0, 0.0, np.deg2rad(7.0)))})
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"x": float(LOCK_X + rng.uniform(-0.005, 0.005)),
@@ -345,10 +348,18 @@ class PullOutKey(Task):
         return KeyScript(self, ep, sim, grip, turn=0.0, max_turn=self.expert_turn,
                          pull_speed=0.005, start=self.grasp_pose(ep.params))
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        turn = ep.params["turn"] + rng.normal(0.0, self.reference_angle_std)
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # the turn the estimate shows the key needs: the lock's compatible heading (the
+        # slot frame's x) against the bit's (the key's x)
+        turn = wrap(_heading(belief.poses["slot"]) - _heading(belief.poses["lock/key"]))
         grip = BOW_HALF[1] - self.reference_force / GRIP_STIFFNESS
-        start = self.grasp_pose(ep.params)  # where it sent the hand (its own command)
+        start = sim.perceived_robot().ee_pose  # its hand on the bow, as it feels it
         return KeyScript(self, ep, None, grip, turn=turn,
                          max_turn=abs(turn) / self.reference_turn_steps,
                          pull_speed=0.008, start=start)
+
+
+def _heading(pose: Pose) -> float:
+    x = pose.axis(0)
+    return float(np.arctan2(x[1], x[0]))

@@ -33,6 +33,7 @@ from harness.kernel.geometry import Pose
 from harness.kernel.scene import Body, Box, Cylinder, Scene, Shape
 from harness.tasks import TASKS
 from harness.tasks.base import TABLE, Episode
+from harness.tasks.perception import BodyError, Perception, SceneEstimate
 from harness.tasks.placing import Placing, Spot
 
 RADIUS, HEIGHT, MASS = 0.03, 0.14, 0.3
@@ -69,7 +70,8 @@ class PutBottle(Placing):
     # the grip at the grasp; the rim or the floor meeting the base shows as shear
     decision_events = ("grasp", "touch_onset", "shear")
     place_tolerance = (0.01, 0.05)
-    reference_shelf_std = 0.02  # m: the camera's estimate of the shelf's depth position
+    # the camera's estimate of the shelf is off by 2 cm in depth (its x), per episode
+    perception = Perception(bodies={"shelf": BodyError(position_std=(0.02, 0.0, 0.0))})
     # A rigid-body pinch of a cylinder creeps under load well above the static
     # m g / (2 mu) = 2.5 N per pad: at 15 N it slides ~1 mm per step in all three engines,
     # at 30 N not at all. The reference's grip (8x statics) creeps ~2 cm over the carry in
@@ -86,8 +88,7 @@ class PutBottle(Placing):
     def scene(self, params: dict) -> Scene:
         shelf = Body("shelf", shelf_shapes(), Pose([params["shelf_x"], 0.0, 0.0]))
         bottle = Body("object", (Shape(Cylinder(RADIUS, HEIGHT), rgba=(0.2, 0.6, 0.3, 1.0)),),
-                      Pose([BOTTLE_X, params["bottle_y"], HEIGHT / 2 + 0.001]),
-                      mass=MASS, friction=0.6)
+                      self.scene_pose(params), mass=MASS, friction=0.6)
         return Scene(bodies=(TABLE, shelf, bottle))
 
     def object_half_width(self, params: dict) -> float:
@@ -99,12 +100,14 @@ class PutBottle(Placing):
     def grasp_pose(self, params: dict) -> Pose:
         return Pose([BOTTLE_X, params["bottle_y"], params["grasp_height"]], DOWN.as_quat())
 
-    def nominal_base(self, params: dict) -> np.ndarray:
-        return np.array([BOTTLE_X, params["bottle_y"], 0.0])
+    def scene_pose(self, params: dict) -> Pose:
+        return Pose([BOTTLE_X, params["bottle_y"], HEIGHT / 2 + 0.001])
 
     def spot(self, params: dict) -> Spot:
         return Spot(np.array([params["shelf_x"], 0.0, FLOOR]), carry_height=CARRY)
 
-    def believed_spot(self, ep: Episode, rng: np.random.Generator) -> Spot:
-        x = ep.params["shelf_x"] + rng.normal(0.0, self.reference_shelf_std)
-        return Spot(np.array([x, 0.0, FLOOR]), carry_height=CARRY)
+    def believed_spot(self, ep: Episode, belief: SceneEstimate, rng: np.random.Generator
+                      ) -> Spot:
+        # the cavity's floor centre in the estimated shelf (its frame: on the table under
+        # the cavity's centre)
+        return Spot(belief.poses["shelf"].apply([0.0, 0.0, FLOOR]), carry_height=CARRY)

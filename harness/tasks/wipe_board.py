@@ -36,6 +36,7 @@ from harness.kernel.types import Observation
 from harness.policies import ScriptedPolicy, move_towards
 from harness.tasks import TASKS
 from harness.tasks.base import GRIP_STIFFNESS, TABLE, Episode, Task
+from harness.tasks.perception import BodyError, Perception, SceneEstimate
 
 ERASER = (0.015, 0.03, 0.015)  # half extents: across the pads (x), along the sweep (y), z
 GRASP_BELOW_TOP = 0.01
@@ -118,7 +119,10 @@ class WipeBoard(Task):
     horizon = 80
     held_object = "eraser"
     slip_limit = 0.02
-    reference_height_std = 0.002  # m: the camera's estimate of the board's height
+    # the camera's estimate of the board: its height off by 2 mm per episode, its tilt
+    # (2 deg at most) not seen
+    perception = Perception(bodies={"board": BodyError(position_std=(0.0, 0.0, 0.002),
+                                                       level=True)})
 
     def sample(self, rng: np.random.Generator) -> dict:
         return {"tilt": float(np.deg2rad(rng.uniform(-2.0, 2.0))),
@@ -197,9 +201,15 @@ class WipeBoard(Task):
     def expert(self, sim: SimAdapter, ep: Episode) -> ScriptedPolicy:
         return WipeScript(self, ep, sim, ep.params, speed=0.005)
 
-    def reference(self, sim: SimAdapter, ep: Episode, rng: np.random.Generator) -> ScriptedPolicy:
-        # a flat board (the tilt is a few degrees: invisible from the head camera), its
-        # height from the image
-        believed = dict(ep.params, tilt=0.0,
-                        height=ep.params["height"] + rng.normal(0.0, self.reference_height_std))
+    def reference(self, sim: SimAdapter, ep: Episode, belief: SceneEstimate,
+                  rng: np.random.Generator) -> ScriptedPolicy:
+        # the board as estimated: level (its tilt of a few degrees is invisible from the
+        # head camera), at the height of its estimated top face
+        board = belief.poses["board"]
+        top = board * Pose([0.0, 0.0, BOARD_HALF[2]])
+        n = board.axis(2)
+        believed = dict(ep.params, tilt=float(np.arctan2(-n[1], n[2])), height=float(top.p[2]))
         return WipeScript(self, ep, None, believed, speed=0.006)
+
+    def believed_in_hand(self, params: dict) -> Pose:
+        return self._eraser_in_ee()

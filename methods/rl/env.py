@@ -72,7 +72,8 @@ class DecisionEnv(gym.Env):
         self.unsafe_penalty = float(unsafe_penalty)
         self.decides_at = decides_at  # None: the task's decision_events
         self.action_space = actions.space
-        self.observation_space = observation_space(task.name, self.bounds, cfg.use_m)
+        self.observation_space = observation_space(task.name, self.bounds, cfg.use_m,
+                                                   cfg.use_scene)
         self.sim_steps = 0  # every simulator step executed, over all episodes (the budget)
         self.episodes: list[dict[str, Any]] = []  # one record per finished episode
         self._episode: Generator | None = None
@@ -158,7 +159,7 @@ class DecisionEnv(gym.Env):
 
     def _vector(self, obs, chunk: np.ndarray) -> np.ndarray:
         return decision_vector(obs, chunk, self.task.name, self.task.horizon, self.bounds,
-                               self.cfg.use_m)
+                               self.cfg.use_m, self.cfg.use_scene)
 
     def _record(self, stop: str, reward: float) -> None:
         self.episodes.append({"start": self._start, "stop_reason": stop, "return": reward,

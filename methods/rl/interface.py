@@ -24,6 +24,7 @@ from harness.kernel.types import Observation
 from harness.runtime.episode.events import ContactEvents
 from harness.tactile.descriptors import M_NAMES
 from harness.tasks import TASKS
+from harness.tasks.perception import estimate_size
 from methods.vitar.dictionary import COORDINATES
 from methods.vitar.features import state_vector
 from methods.vitar.settings import ViTaRConfig
@@ -120,14 +121,17 @@ def residual_limit(cfg: ViTaRConfig, bounds: np.ndarray) -> np.ndarray:
 
 
 def decision_vector(obs: Observation, base_chunk: np.ndarray, task: str, horizon: int,
-                    bounds: np.ndarray, use_m: bool) -> np.ndarray:
+                    bounds: np.ndarray, use_m: bool, use_scene: bool) -> np.ndarray:
     """ViTaR's x_i for this observation and the base's chunk (float32)."""
     x = state_vector(obs.tactile.m, obs.proprio(), task, obs.step, horizon, base_chunk,
-                     obs.robot.gripper_command, bounds, use_m)
+                     obs.robot.gripper_command, bounds, use_m,
+                     obs.objects() if use_scene else None)
     return np.clip(x, -OBS_LIMIT, OBS_LIMIT)
 
 
-def observation_space(task: str, bounds: np.ndarray, use_m: bool) -> spaces.Box:
+def observation_space(task: str, bounds: np.ndarray, use_m: bool, use_scene: bool
+                      ) -> spaces.Box:
+    scene = np.zeros(estimate_size(TASKS.get(task)())) if use_scene else None
     dim = state_vector(np.zeros(len(M_NAMES)), np.zeros(PROPRIO_DIM), task, 0, 1,
-                       np.zeros((1, 7)), 0.0, bounds, use_m).size
+                       np.zeros((1, 7)), 0.0, bounds, use_m, scene).size
     return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (dim,), dtype=np.float32)

@@ -218,7 +218,7 @@ class RLBaseline(Method):
         if self._schedule.due(lambda: obs.tactile.m):
             model, actions, bounds = self.loaded(self._task)
             x = decision_vector(obs, base_chunk, self._task, self._horizon, bounds,
-                                self.cfg.vitar.use_m)
+                                self.cfg.vitar.use_m, self.cfg.vitar.use_scene)
             action, _ = model.predict(x, deterministic=True)
             self.choices[actions.describe(action)] += 1
             delta = actions.residual(action)

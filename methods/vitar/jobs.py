@@ -16,8 +16,9 @@ from harness.runtime.episode.method_api import TrainContext
 from harness.runtime.execution.jobs import Job, WorkerContext
 from methods.vitar.settings import ViTaRConfig
 
-COLLECTION = 3  # the version of the group collection, part of the cache key (3: one base run
-# per rollout, decision_states; the groups differ where PyBullet's restore is not exact)
+COLLECTION = 4  # the version of the group collection, part of the cache key (3: one base run
+# per rollout, decision_states; 4: the scripted base's beliefs are the task's scene
+# estimate, which each decision records)
 
 
 @dataclass(frozen=True)

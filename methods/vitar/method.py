@@ -201,7 +201,8 @@ class ViTaR(Method):
             return base_chunk
         policy = self._policy(self._task)
         x = state_vector(obs.tactile.m, obs.proprio(), self._task, obs.step, self._horizon,
-                         base_chunk, obs.robot.gripper_command, policy.bounds, self.cfg.use_m)
+                         base_chunk, obs.robot.gripper_command, policy.bounds, self.cfg.use_m,
+                         obs.objects() if self.cfg.use_scene else None)
         choice, _ = policy.choose(x)
         if choice == BASE:
             return base_chunk

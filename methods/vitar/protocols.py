@@ -117,13 +117,14 @@ class ScaleStatesJob(Job):
         with state:
             d = state.decision
             choice, _ = chooser.choose(decision_vector(d, task, chooser.bounds,
-                                                       chooser.cfg.use_m))
+                                                       chooser.cfg.use_m,
+                                                       chooser.cfg.use_scene))
             alphas: dict[str, float] = {}
             repeats: list[BranchGroup] = []
             if choice != BASE:
                 z = np.array(d.z)
                 for name, p in policies.items():  # the same u*, each model's scale
-                    x = decision_vector(d, task, p.bounds, p.cfg.use_m)
+                    x = decision_vector(d, task, p.bounds, p.cfg.use_m, p.cfg.use_scene)
                     alphas[name] = p.gain(x, choice, lambda z=z: z)
                 u = chooser.residuals[choice - 1]
                 repeats = state.repeated([a * u for a in self.scales], self.repeats,

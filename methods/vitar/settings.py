@@ -88,6 +88,10 @@ class ViTaRConfig:
     residual_scales: tuple[float, ...] = (1.0,)
     option_set: str = "structured"
     use_m: bool = True  # False: "w/o State"
+    # The scene estimate in x_i (Observation.objects(): what the frozen base believes), as
+    # the paper's x_i has visual observations; False: touch, proprioception and the base's
+    # chunk only (this harness's ViTaR before the perception model).
+    use_scene: bool = True
     use_z: bool = True  # False: "w/o Tac"
     fixed_scale: float | None = None  # a constant gain: "Fixed Scale"
     egm_loss: str = "restore"

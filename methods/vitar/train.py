@@ -47,7 +47,7 @@ def task_data(groups: list[BranchGroup], residuals: np.ndarray, bounds: np.ndarr
     xs, zs, tg = [], [], []
     restoration = "downweight" if cfg.restoration == "relaxed" else cfg.restoration
     for g in groups:
-        xs.append(decision_vector(g.decision, g.task, bounds, cfg.use_m))
+        xs.append(decision_vector(g.decision, g.task, bounds, cfg.use_m, cfg.use_scene))
         zs.append(np.array(g.decision.z, dtype=np.float32))
         tg.append(group_targets(g, cfg.score, restore_tolerance(cfg), restoration,
                                 gap_weight=cfg.egm_loss in ("gap", "restore"),

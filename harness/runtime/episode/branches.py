@@ -69,6 +69,7 @@ class Decision:
     base_chunk: list[list[float]]  # the base's chunk at the decision
     gripper_command: float
     event: str = "touching"  # what made it a decision point
+    scene: list[float] = field(default_factory=list)  # Observation.objects(): the estimate
 
 
 @dataclass
@@ -281,7 +282,8 @@ class DecisionState:
         self.decision = Decision(self.steps, task.horizon, self.obs.tactile.m.tolist(),
                                  self.obs.tactile.z.tolist(), self.obs.proprio().tolist(),
                                  np.asarray(probe.act(self.obs), dtype=float).tolist(),
-                                 float(sim.gripper_command), event)
+                                 float(sim.gripper_command), event,
+                                 self.obs.objects().tolist())
         probe.close()
         self._snap = sim.snapshot()
         self._before, self._touch = sim.state().pose_vector(), _touching(sim)

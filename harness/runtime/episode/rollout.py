@@ -21,9 +21,10 @@ from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, PADS, EpisodeRecord, Observation
 from harness.runtime.episode.base_api import BasePolicy
 from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged
-from harness.runtime.episode.perception import object_estimate
+from harness.runtime.episode.protocol import admit
 from harness.tactile.gel import press_depth_mm
 from harness.tasks.base import Episode, Task
+from harness.tasks.perception import estimate
 
 
 @dataclass(frozen=True)
@@ -59,14 +60,15 @@ def clip_action(action: np.ndarray, gripper_now: float, cfg: RolloutConfig) -> n
 
 def observe(sim: SimAdapter, task: Task, ep: Episode, privileged: bool = False
             ) -> Observation:
-    """What a policy sees now: proprioception (as perceived), the instruction, cameras on
-    demand and both pads' tactile reading; raw engine contacts only if `privileged`."""
+    """What a policy sees now: proprioception (as perceived), the instruction, cameras and
+    the task's scene estimate on demand, both pads' tactile reading; raw engine contacts
+    only if `privileged`."""
     s = sim.state()
     step = s.step - ep.handover_step
     return Observation(step=step, instruction=task.instruction, robot=sim.perceived_robot(),
                        contacts=engine_contacts(sim) if privileged else {},
                        _render=sim.render, tactile=sim.tactile_reading(),
-                       _objects=lambda: object_estimate(sim, task.name, ep.seed, step))
+                       _estimate=lambda: estimate(sim, task, ep, step))
 
 
 def engine_contacts(sim: SimAdapter) -> dict[str, list]:
@@ -86,7 +88,9 @@ def episode_info(task: Task) -> EpisodeInfo:
 
 def start_episode(sim: SimAdapter, task: Task, base: BasePolicy, seed: int,
                   cfg: RolloutConfig) -> Episode:
-    """Reset to the hand-over and start the base on it."""
+    """Reset to the hand-over and start the base on it (on a seed the current work may
+    use: protocol.admit)."""
+    admit(seed)
     ep = task.reset(sim, seed)
     access = Privileged(task, ep, sim)
     base.begin_episode(episode_info(task), access if base.privileged else None,

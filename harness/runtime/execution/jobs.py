@@ -44,6 +44,9 @@ class Job(ABC):
     # inputs: one more try gives what the lost one would have, where the loss would stop
     # the run. Jobs that record their loss (episodes) leave it to executor.retries.
     retries_when_lost: ClassVar[int] = 1
+    # What its episodes are for (harness.runtime.episode.protocol.seed_use): a job that is
+    # not an evaluation may not start an episode on an evaluation seed.
+    seed_use: ClassVar[str] = "training"
 
     @abstractmethod
     def run(self, ctx: WorkerContext) -> Any: ...
@@ -64,6 +67,7 @@ class EpisodeJob(Job):
     """One evaluation episode of the worker's method on its base."""
 
     label: ClassVar[str] = "episodes"
+    seed_use: ClassVar[str] = "evaluation"  # (a calibration's episodes are on their seeds)
 
     task: str
     index: int

@@ -10,6 +10,7 @@ from typing import Any
 from threadpoolctl import threadpool_limits
 
 from harness.kernel.catalog import BASES, METHODS
+from harness.runtime.episode.protocol import seed_use
 from harness.runtime.episode.rollout import RolloutConfig
 from harness.runtime.episode.simulator import make_sim
 from harness.runtime.execution.jobs import Job, WorkerContext
@@ -44,7 +45,8 @@ class Worker:
             rollout=RolloutConfig(**spec.rollout), tasks={})
 
     def __call__(self, job: Job) -> Any:
-        return job.run(self.ctx)
+        with seed_use(job.seed_use):
+            return job.run(self.ctx)
 
     def close(self) -> None:
         self.ctx.base.close()

@@ -5,21 +5,27 @@ Each demonstration is one expert episode (`method=expert`, the same episodes), k
 it succeeds. Per control step it stores the observation *before* the action and the action
 the expert commanded (the first of its chunk: one open-loop step per decision):
 
-    data/                        attrs: env_args (JSON: sim, task, rollout, realism, code),
-                                        config (JSON: the DemoSpec), seeds_tried, total
+    data/                        attrs: env_args (JSON: robomimic's env_name (the task),
+                                        type, env_kwargs (the run's identity: sim, engine,
+                                        rollout, realism, code)), config (JSON: the
+                                        DemoSpec), seeds_tried, total
     data/demo_<i>/               attrs: seed, num_samples
         actions         (T, 7)   delta_ee actions, absolute gripper command
         rewards, dones  (T,)     1 on the last step (every kept demo succeeds)
         obs/robot0_eef_pos (T, 3), robot0_eef_quat (T, 4), robot0_gripper_qpos (T, 2)
                                  proprioception as perceived (opening, command)
-        obs/object      (T, 7 n) every scene body's estimated pose (Observation.objects,
-                                 harness.runtime.episode.perception): what a camera-driven policy
-                                 sees of the scene
+        obs/object      (T, 7 n + k) the task's scene estimate (Observation.objects,
+                                 harness.tasks.perception): every body's estimated pose,
+                                 then k estimated sizes; exactly what the scripted base
+                                 believes at the hand-over
         obs/tactile_m   (T, 21)  marker descriptor m; obs/tactile_z (T, 45) if recorded
         obs/agentview_image, obs/robot0_eye_in_hand_image (T, S, S, 3) uint8, if recorded
+        next_obs/...    (T, ...) the same keys after each action (the last one: the
+                                 episode's final observation)
     mask/train                   the demo names (robomimic's filter key)
 
-Keys follow robomimic's names where one exists, so its loaders and viewers read the file.
+Keys follow robomimic's names where one exists, so its loaders (SequenceDataset with its
+default settings) and viewers read the file.
 """
 
 from __future__ import annotations
@@ -34,12 +40,14 @@ import numpy as np
 
 from harness.kernel.types import Observation
 from harness.runtime.episode.expert import ScriptedExpert
-from harness.runtime.episode.method_api import TrainContext
+from harness.runtime.episode.method_api import EpisodeInfo, Privileged, TrainContext
 from harness.runtime.episode.protocol import train_seed
-from harness.runtime.episode.rollout import run_episode
+from harness.runtime.episode.rollout import observe, run_episode
 from harness.runtime.execution.jobs import Job, WorkerContext
 
-DEMO_FORMAT = 1  # bump when what is recorded changes (part of the cache key)
+DEMO_FORMAT = 2  # bump when what is recorded changes (part of the cache key; 2: the
+# object estimate is the task's perception model, harness.tasks.perception; next_obs)
+ROBOMIMIC_GYM_TYPE = 2  # robomimic's EnvType for an environment of its own kind (not robosuite)
 PROPRIO_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 IMAGE_KEYS = {"head": "agentview_image", "wrist": "robot0_eye_in_hand_image"}
 
@@ -82,6 +90,16 @@ class _RecordingExpert(ScriptedExpert):
         self.spec = spec
         self.steps: list[dict[str, np.ndarray]] = []
         self.actions: list[np.ndarray] = []
+        self.world: Privileged | None = None
+
+    def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
+        super().begin_episode(info, privileged)
+        self.world = privileged  # the expert is privileged: the final observation is made
+        # from it once the episode is over
+
+    def final_observation(self) -> dict[str, np.ndarray]:
+        w = self.world
+        return observation_record(observe(w.sim, w.task, w.episode), self.spec)
 
     def act(self, obs: Observation, base_chunk: np.ndarray) -> np.ndarray:
         chunk = super().act(obs, base_chunk)
@@ -109,8 +127,11 @@ class DemoJob(Job):
             return None
         # the last observation may have no action (the episode ended on its step)
         n = len(rec.actions)
+        after = rec.steps[1:n] + [rec.final_observation()]
         obs = {k: np.stack([s[k] for s in rec.steps[:n]]) for k in rec.steps[0]}
-        return {"seed": self.spec.seed, "obs": obs, "actions": np.stack(rec.actions)}
+        nxt = {k: np.stack([s[k] for s in after]) for k in rec.steps[0]}
+        return {"seed": self.spec.seed, "obs": obs, "next_obs": nxt,
+                "actions": np.stack(rec.actions)}
 
 
 def save_demos(path: Path, demos: list[dict[str, Any]], env_args: dict[str, Any],
@@ -121,7 +142,7 @@ def save_demos(path: Path, demos: list[dict[str, Any]], env_args: dict[str, Any]
     tmp = path.with_suffix(".tmp")
     with h5py.File(tmp, "w") as f:
         data = f.create_group("data")
-        data.attrs["env_args"] = json.dumps(env_args, sort_keys=True)
+        data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args), sort_keys=True)
         data.attrs["config"] = json.dumps(config, sort_keys=True)
         data.attrs["seeds_tried"] = json.dumps(seeds_tried)
         total = 0
@@ -134,9 +155,10 @@ def save_demos(path: Path, demos: list[dict[str, Any]], env_args: dict[str, Any]
             done[-1] = 1.0
             g.create_dataset("rewards", data=done)
             g.create_dataset("dones", data=done)
-            for key, value in d["obs"].items():
-                g.create_dataset(f"obs/{key}", data=value,
-                                 compression="gzip" if value.dtype == np.uint8 else None)
+            for part in ("obs", "next_obs"):
+                for key, value in d[part].items():
+                    g.create_dataset(f"{part}/{key}", data=value,
+                                     compression="gzip" if value.dtype == np.uint8 else None)
             total += n
         data.attrs["total"] = total
         f.create_dataset("mask/train", data=np.array([f"demo_{i}" for i in range(len(demos))],
@@ -152,10 +174,20 @@ def load_demos(path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     with h5py.File(path, "r") as f:
         data = f["data"]
         meta = {k: json.loads(data.attrs[k]) for k in ("env_args", "config", "seeds_tried")}
+        meta["env_args"] = meta["env_args"]["env_kwargs"]  # the run's identity and task
         names = sorted(data.keys(), key=lambda k: int(k.split("_")[1]))
         demos = [{"seed": int(data[n].attrs["seed"]), "actions": data[n]["actions"][()],
-                  "obs": {k: v[()] for k, v in data[n]["obs"].items()}} for n in names]
+                  **{part: {k: v[()] for k, v in data[n][part].items()}
+                     for part in ("obs", "next_obs")}} for n in names]
     return demos, meta
+
+
+def robomimic_env_args(identity: dict[str, Any]) -> dict[str, Any]:
+    """robomimic's env metadata (FileUtils.get_env_metadata_from_dataset reads env_name,
+    type and env_kwargs): the harness task by name, as an environment of its own kind, with
+    everything that made the recordings as its kwargs. The environment is the harness's
+    (`harness run task=...`); robomimic cannot build it from this."""
+    return {"env_name": identity["task"], "type": ROBOMIMIC_GYM_TYPE, "env_kwargs": identity}
 
 
 def demo_config(spec: DemoSpec) -> dict[str, Any]:
