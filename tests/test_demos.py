@@ -112,3 +112,70 @@ def test_robomimics_own_loader_reads_the_file_with_its_defaults(recorded):
     assert meta["env_name"] == TASK and meta["type"] == 2
     assert meta["env_kwargs"]["sim"] == "pybullet"
     assert len(data) == sum(len(d["actions"]) for d in demos)
+
+
+def test_the_lerobot_export_has_the_layout_lerobots_loader_reads(recorded, tmp_path):
+    """LeRobotDataset v3.0 as LeRobot 0.4's loader reads a local root (LeRobot itself does
+    not install here: its torchvision pin): every file it opens, the five index features,
+    one data column per non-video feature, contiguous indices, episode spans, the task as
+    the tasks table's index, and videos whose frame k of an episode sits at
+    from_timestamp + k / fps."""
+    import imageio.v3 as iio
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from harness.runtime.records.lerobot import export_lerobot
+    from tests.harness_cli import harness
+
+    _, path, _, _ = recorded
+    demos, _ = load_demos(path)
+    root = tmp_path / "lerobot"
+    res = harness("export-demos", f"demos={path}", f"out={root}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    info = json.loads((root / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 20
+    n = sum(len(d["actions"]) for d in demos)
+    assert info["total_frames"] == n and info["total_episodes"] == 2
+    features = info["features"]
+    for name in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
+        assert features[name]["shape"] == [1]
+    videos = [k for k, f in features.items() if f["dtype"] == "video"]
+    assert sorted(videos) == ["observation.images.head", "observation.images.wrist"]
+
+    table = pq.read_table(root / "data/chunk-000/file-000.parquet")
+    assert set(table.column_names) == set(features) - set(videos)
+    state = np.array(table.column("observation.state").to_pylist())
+    assert state.shape == (n, features["observation.state"]["shape"][0])
+    np.testing.assert_allclose(state[:len(demos[0]["actions"]), :3],
+                               demos[0]["obs"]["robot0_eef_pos"], rtol=1e-6)
+    scene = np.array(table.column("observation.environment_state").to_pylist())
+    np.testing.assert_allclose(scene[0], demos[0]["obs"]["object"][0], rtol=1e-6)
+    assert table.column("index").to_pylist() == list(range(n))
+    frames = np.array(table.column("frame_index").to_pylist())
+    np.testing.assert_allclose(table.column("timestamp").to_pylist(), frames / 20, atol=1e-6)
+
+    episodes = pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet").to_pandas()
+    assert episodes["episode_index"].tolist() == [0, 1]
+    assert episodes["dataset_to_index"].tolist() == np.cumsum(episodes["length"]).tolist()
+    tasks = pd.read_parquet(root / "meta/tasks.parquet")
+    assert tasks.iloc[0].name == TASKS.get(TASK).instruction == episodes["tasks"][1][0]
+    stats = json.loads((root / "meta/stats.json").read_text())
+    assert stats["observation.images.head"]["mean"][0] == [[stats["observation.images.head"]
+                                                             ["mean"][0][0][0]]]
+    assert stats["action"]["count"] == [n]
+
+    video = iio.imread(root / "videos/observation.images.head/chunk-000/file-000.mp4",
+                       index=None)
+    assert len(video) == n  # every frame of both episodes, in order
+    second = int(episodes["dataset_from_index"][1])
+    assert episodes["videos/observation.images.head/from_timestamp"][1] == second / 20
+    recorded_frame = demos[1]["obs"]["agentview_image"][0].astype(float)
+    assert np.abs(video[second].astype(float) - recorded_frame).mean() < 8  # H.264, lossy
+    with pytest.raises(ValueError, match="no demonstrations"):
+        export_lerobot(_empty_demos(tmp_path), tmp_path / "none")
+
+
+def _empty_demos(tmp_path):
+    from harness.runtime.records.demos import save_demos
+
+    return save_demos(tmp_path / "empty.hdf5", [], {"task": TASK, "hz": 20.0}, {}, [])
