@@ -10,7 +10,8 @@ Every KEY=VALUE is a `harness run` override given to every run; `--methods` list
 each a set of overrides (default: ACT, ACT + tactile, the Tactile-VLA-style policy,
 PPO-option, SAC-residual). The runs share output_dir, so the demonstrations are recorded
 once and the frozen reference's matched episodes are run once. `--with` adds finished runs
-(e.g. the reference and ViTaR) to the published table without re-running them.
+(e.g. the reference and ViTaR) to the published table without re-running them; with
+`--methods` given no runs, the page is made from `--with` runs alone.
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ def timing_table(rows: list[tuple[str, dict, float]]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--methods", nargs="+", default=list(BASELINES),
-                    help="one quoted set of overrides per run")
+    ap.add_argument("--methods", nargs="*", default=list(BASELINES),
+                    help="one quoted set of overrides per run (none: only --with runs)")
     ap.add_argument("--with", dest="with_runs", nargs="*", default=[],
                     help="finished run folders to add to the table (not re-run)")
     ap.add_argument("--publish", default=None)
@@ -120,10 +121,14 @@ def main() -> None:
         rows.append((spec, summary.get("timing", {}), wall))
         print(f"{spec}: {wall:.0f} s wall, mean success {summary['mean_success_rate']:.3f}",
               flush=True)
-    if not summaries:
-        raise SystemExit("every run failed:\n" + "\n".join(failed))
-    timing = timing_table(rows)
     earlier = [json.loads((Path(r) / "summary.json").read_text()) for r in args.with_runs]
+    if not summaries and not earlier:
+        raise SystemExit("no run to tabulate: every run failed, and no --with run\n"
+                         + "\n".join(failed))
+    # a --with run's wall time is the sum of its phases (the set did not time it)
+    timing = timing_table(rows + [(Path(r).name, s.get("timing", {}),
+                                   sum(s.get("timing", {}).get(p, 0.0) for p in PHASES))
+                                  for r, s in zip(args.with_runs, earlier)])
     title, table, notes = methods_page(earlier + summaries, args.notes, " ".join(overrides))
     print(table, timing, sep="\n\n")
     if args.publish:

@@ -37,6 +37,20 @@ def test_two_tiny_baselines_run_share_the_demos_and_publish_their_times(tmp_path
     assert "| ViTaR (paper, not run here) | 0.44 |" in page
     # one demonstrations file serves both methods
     assert len(list((out / "datasets").glob("demos_lift_can_*.hdf5"))) == 1
+    # a page from finished runs alone: nothing runs again
+    runs = sorted(p for p in out.iterdir() if (p / "summary.json").exists())
+    res = baselines("--methods", "--with", *map(str, runs), "--publish",
+                    str(tmp_path / "again.md"), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    again = (tmp_path / "again.md").read_text()
+    assert "| act (demos=2,steps=5) |" in again and len(runs) == 2
+    assert sorted(p.name for p in out.iterdir() if (p / "summary.json").exists()) == \
+        [p.name for p in runs]
+
+
+def test_a_page_needs_a_run(tmp_path):
+    res = baselines("--methods", cwd=tmp_path)
+    assert res.returncode != 0 and "no run to tabulate" in res.stderr
 
 
 def test_a_bad_override_is_refused_before_any_run(tmp_path):
