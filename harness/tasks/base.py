@@ -11,7 +11,6 @@ Tasks never ask which simulator they are in; engine differences live in the adap
 
 from __future__ import annotations
 
-import zlib
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,20 +24,13 @@ from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, PADS
 from harness.policies import ScriptedPolicy, move_towards
 from harness.tasks.perception import Perception, SceneEstimate
+from harness.tasks.streams import task_rng
 
 # The common finger servo's stiffness: scripts turn a grip force into a finger command.
 GRIP_STIFFNESS = GripperModel().stiffness
 
 TABLE = Body("table", (Shape(Box((0.45, 0.6, 0.02)), rgba=(0.55, 0.45, 0.35, 1.0)),),
              Pose([0.45, 0.0, -0.02]), friction=1.0)
-
-
-def task_rng(task: str, seed: int, stream: str, *more: int) -> np.random.Generator:
-    """Independent, named random streams per (task, seed): the reset and each policy's
-    perception noise never share draws, so changing one cannot shift another. `more`
-    (e.g. a step) splits a stream further, each part as independent."""
-    return np.random.default_rng([zlib.crc32(task.encode()), zlib.crc32(stream.encode()),
-                                  int(seed), *(int(m) for m in more)])
 
 
 @dataclass

@@ -30,6 +30,7 @@ import numpy as np
 
 from harness.kernel.geometry import Pose, quat_from_rotvec
 from harness.kernel.sim import SimAdapter
+from harness.tasks.streams import task_rng
 
 # Per-step jitter of every estimated pose: a tracker's frame-to-frame noise, small beside
 # the per-episode biases the tasks declare (which set the reference's difficulty).
@@ -99,12 +100,6 @@ class EstimatedTask(Protocol):
     def held_in_hand(self, sim: SimAdapter, ep: Any) -> Pose | None: ...
 
 
-def _stream(task: str, seed: int, *keys: int) -> np.random.Generator:
-    # task_rng's scheme (harness.tasks.base), on the "perception" stream
-    return np.random.default_rng([zlib.crc32(task.encode()), zlib.crc32(b"perception"),
-                                  int(seed), *keys])
-
-
 def _key(name: str) -> int:
     return zlib.crc32(name.encode())
 
@@ -132,7 +127,7 @@ def estimate(sim: SimAdapter, task: EstimatedTask, ep: Any, step: int, scale: fl
     if held is not None:
         hand = sim.perceived_robot().ee_pose
         bodies[task.held_object] = hand * held
-    jitter = _stream(task.name, ep.seed, 1, int(step))
+    jitter = task_rng(task.name, ep.seed, "perception", 1, int(step))
     poses = {}
     for name in sorted(bodies):
         pose = bodies[name]
@@ -140,7 +135,7 @@ def estimate(sim: SimAdapter, task: EstimatedTask, ep: Any, step: int, scale: fl
         if err is not None:
             if err.level:
                 pose = _heading_only(pose)
-            bias = _stream(task.name, ep.seed, 0, _key(name))
+            bias = task_rng(task.name, ep.seed, "perception", 0, _key(name))
             dp = bias.normal(0.0, np.multiply(err.position_std, scale))
             drot = bias.normal(0.0, np.multiply(err.angle_std, scale))
             pose = _perturb(pose, dp, drot)
@@ -150,7 +145,7 @@ def estimate(sim: SimAdapter, task: EstimatedTask, ep: Any, step: int, scale: fl
     sizes = {}
     for name in sorted(spec.sizes):
         s = spec.sizes[name]
-        draw = _stream(task.name, ep.seed, 2, _key(name)).normal(0.0, s.std * scale)
+        draw = task_rng(task.name, ep.seed, "perception", 2, _key(name)).normal(0.0, s.std * scale)
         sizes[name] = float(s.nominal + s.gain * (ep.params[s.param] - s.nominal) + draw)
     return SceneEstimate(poses, sizes)
 

@@ -161,7 +161,8 @@ def shoe_shapes() -> tuple[Shape, ...]:
 
 
 def hand_yaw(ee: Pose) -> float:
-    """The grasp frame's yaw about world z (it points down throughout this task)."""
+    """A frame's yaw about world z, the heading of its x axis (the grasp frame's: it points
+    down throughout this task; the slot's and the key's: the notch and the bit)."""
     x = ee.axis(0)
     return float(np.arctan2(x[1], x[0]))
 
@@ -352,14 +353,9 @@ class PullOutKey(Task):
                   rng: np.random.Generator) -> ScriptedPolicy:
         # the turn the estimate shows the key needs: the lock's compatible heading (the
         # slot frame's x) against the bit's (the key's x)
-        turn = wrap(_heading(belief.poses["slot"]) - _heading(belief.poses["lock/key"]))
+        turn = wrap(hand_yaw(belief.poses["slot"]) - hand_yaw(belief.poses["lock/key"]))
         grip = BOW_HALF[1] - self.reference_force / GRIP_STIFFNESS
         start = sim.perceived_robot().ee_pose  # its hand on the bow, as it feels it
         return KeyScript(self, ep, None, grip, turn=turn,
                          max_turn=abs(turn) / self.reference_turn_steps,
                          pull_speed=0.008, start=start)
-
-
-def _heading(pose: Pose) -> float:
-    x = pose.axis(0)
-    return float(np.arctan2(x[1], x[0]))
