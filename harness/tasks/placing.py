@@ -43,7 +43,7 @@ class PlaceScript(ScriptedPolicy):
 
     def __init__(self, task: "Placing", ep: Episode, sim: SimAdapter | None, spot: Spot,
                  base_in_ee: np.ndarray, speed: float, grip: float,
-                 chunk_size: int = 8) -> None:
+                 belief: SceneEstimate | None = None, chunk_size: int = 8) -> None:
         super().__init__(chunk_size)
         self.task, self.ep, self.sim, self.spot, self.speed = task, ep, sim, spot, speed
         self.grip = grip
@@ -52,7 +52,7 @@ class PlaceScript(ScriptedPolicy):
         # The grasp's orientation is held all the way: a turn of the hand put in by another
         # policy (a residual) is turned back, not carried to the spot.
         self.hold_q = task.grasp_pose(ep.params).q
-        self.belief: SceneEstimate | None = None  # the reference's, from the hand-over
+        self.belief = belief  # the reference's estimate at the hand-over (None: the expert)
 
     def _release_grip(self) -> float:
         # The script tightens from the pre-phase's grip and holds its own; it opens only
@@ -211,11 +211,9 @@ class Placing(SetDownTask):
         # the object where the estimate puts it in the hand, the spot from the estimate
         hand = sim.perceived_robot().ee_pose
         base = belief.poses["object"].apply([0.0, 0.0, -self.base_offset(ep.params)])
-        script = PlaceScript(self, ep, None, self.believed_spot(ep, belief, rng),
-                             hand.inv().apply(base), self.reference_speed,
-                             self.grip_for(ep.params, self.reference_grip_force))
-        script.belief = belief
-        return script
+        return PlaceScript(self, ep, None, self.believed_spot(ep, belief, rng),
+                           hand.inv().apply(base), self.reference_speed,
+                           self.grip_for(ep.params, self.reference_grip_force), belief)
 
     def believed_in_hand(self, params: dict) -> Pose:
         """Standing where the scene put it, grasped where the pre-phase aimed."""
