@@ -160,6 +160,12 @@ class Pose:
         return {"p": self.p.tolist(), "q": self.q.tolist()}
 
 
+def heading(pose: Pose) -> float:
+    """The yaw about world z of a frame's x axis."""
+    x = pose.axis(0)
+    return float(np.arctan2(x[1], x[0]))
+
+
 def rotation_distance(q1, q2) -> float:
     """Angle (rad) of the relative rotation between two quaternions."""
     d = abs(float(np.dot(_vec(q1, 4), _vec(q2, 4))))

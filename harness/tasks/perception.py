@@ -28,7 +28,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from harness.kernel.geometry import Pose, quat_from_rotvec
+from harness.kernel.geometry import Pose, heading, quat_from_rotvec
 from harness.kernel.sim import SimAdapter
 from harness.tasks.streams import task_rng
 
@@ -110,8 +110,7 @@ def _perturb(pose: Pose, dp: np.ndarray, drot: np.ndarray) -> Pose:
 
 
 def _heading_only(pose: Pose) -> Pose:
-    x = pose.axis(0)
-    yaw = float(np.arctan2(x[1], x[0]))
+    yaw = heading(pose)
     return Pose(pose.p, [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
 
 

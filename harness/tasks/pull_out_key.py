@@ -56,7 +56,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from harness.kernel import scipy_rotation as sr
-from harness.kernel.geometry import Pose
+from harness.kernel.geometry import Pose, heading
 from harness.kernel.scene import Articulation, Body, Box, Link, Scene, Shape, Sphere
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import GRIPPER_MAX, Observation
@@ -163,8 +163,7 @@ def shoe_shapes() -> tuple[Shape, ...]:
 def hand_yaw(ee: Pose) -> float:
     """A frame's yaw about world z, the heading of its x axis (the grasp frame's: it points
     down throughout this task; the slot's and the key's: the notch and the bit)."""
-    x = ee.axis(0)
-    return float(np.arctan2(x[1], x[0]))
+    return heading(ee)
 
 
 def wrap(a: float) -> float:
