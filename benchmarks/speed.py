@@ -76,47 +76,66 @@ def harness_rates(sim, task_name: str, episodes: int) -> tuple[float, float]:
     return clock.steps / wall, clock.steps / clock.step_seconds
 
 
-def episodes_per_second(workers: int, episodes: int, repeats: int = 3) -> float:
-    """Steady-state episodes/s, the best of `repeats` runs (this VM's throughput moves by
-    20% between runs; the best is the least disturbed): from the moment every worker has
-    returned its first episode (each has built its simulator) to the last episode."""
+def episodes_per_second(worker_counts: tuple[int, ...], episodes: int, repeats: int = 3
+                        ) -> dict[int, float]:
+    """Steady-state episodes/s per worker count, the best of `repeats` rounds (this VM's
+    throughput moves by 20% between runs; the best is the least disturbed). Each round runs
+    every count once, one after the other, so a slow period hits them alike. Counted from
+    the moment every worker has returned its first episode (each has built its simulator)
+    to the last episode."""
     spec = WorkerSpec(sim="pybullet", method="reference")
     jobs = [EpisodeJob(t, i, SEED + i) for i in range(episodes // 2)
             for t in ("lift_can", "insert_tube")]
-    best = 0.0
+    best = dict.fromkeys(worker_counts, 0.0)
     for _ in range(repeats):
-        stamps = [time.perf_counter() for _ in executors.run("processes", spec, jobs,
-                                                             workers=workers)]
-        warm = stamps[workers - 1]
-        best = max(best, (len(stamps) - workers) / (stamps[-1] - warm))
+        for workers in worker_counts:
+            stamps = [time.perf_counter() for _ in executors.run("processes", spec, jobs,
+                                                                 workers=workers)]
+            warm = stamps[workers - 1]
+            best[workers] = max(best[workers], (len(stamps) - workers) / (stamps[-1] - warm))
     return best
 
 
-def vitar_vs_reference(run: Path, episodes: int) -> dict[str, float]:
+def vitar_vs_reference(run: Path, episodes: int, repeats: int = 3) -> dict[str, float]:
     """A ViTaR evaluation against the reference on the same evaluation starts of the run's
     tasks, one worker each, after a warm-up episode: seconds per episode and per control
     step (pre-phase included). Per step is the method's own cost: a ViTaR episode that
-    saves a grasp the reference drops runs longer, and no speed-up can change that."""
+    saves a grasp the reference drops runs longer, and no speed-up can change that.
+
+    The two alternate episode by episode (ViTaR's, then the reference's on the same start),
+    so a slow period of the machine costs both alike; the figures are the medians of
+    `repeats` passes over the starts."""
     tasks = trained_tasks(run)
     jobs = [EpisodeJob(t, i, eval_seed(0, i)) for t in tasks for i in range(episodes)]
-    out = {}
-    for name, spec in (("vitar", vitar_spec(run)),
-                       ("reference", WorkerSpec(sim="pybullet", method="reference"))):
-        worker = Worker(spec)
-        try:
+    specs = {"vitar": vitar_spec(run),
+             "reference": WorkerSpec(sim="pybullet", method="reference")}
+    workers = {name: Worker(spec) for name, spec in specs.items()}
+    passes: list[dict[str, float]] = []
+    try:
+        for worker in workers.values():
             worker(jobs[0])
-            with worker.ctx.sim.timed() as clock:
-                t0 = time.perf_counter()
+        for _ in range(repeats):
+            wall = dict.fromkeys(workers, 0.0)
+            clocks = {}
+            with workers["vitar"].ctx.sim.timed() as clocks["vitar"], \
+                    workers["reference"].ctx.sim.timed() as clocks["reference"]:
                 for job in jobs:
-                    worker(job)
-                wall = time.perf_counter() - t0
-        finally:
+                    for name, worker in workers.items():
+                        t0 = time.perf_counter()
+                        worker(job)
+                        wall[name] += time.perf_counter() - t0
+            out = {}
+            for name in workers:
+                out[f"{name}_episode_s"] = wall[name] / len(jobs)
+                out[f"{name}_step_ms"] = wall[name] / clocks[name].steps * 1e3
+            out["vitar_vs_reference_episode"] = (out["vitar_episode_s"]
+                                                 / out["reference_episode_s"])
+            out["vitar_vs_reference_step"] = out["vitar_step_ms"] / out["reference_step_ms"]
+            passes.append(out)
+    finally:
+        for worker in workers.values():
             worker.close()
-        out[f"{name}_episode_s"] = wall / len(jobs)
-        out[f"{name}_step_ms"] = wall / clock.steps * 1e3
-    out["vitar_vs_reference_episode"] = out["vitar_episode_s"] / out["reference_episode_s"]
-    out["vitar_vs_reference_step"] = out["vitar_step_ms"] / out["reference_step_ms"]
-    return out
+    return {key: float(np.median([p[key] for p in passes])) for key in passes[0]}
 
 
 def robosuite_osc_steps_per_second(steps: int = 200) -> tuple[float, float]:
@@ -181,9 +200,8 @@ def main() -> None:
         for key, ms in tactile_cost_ms(sim).items():
             out[f"{name}/{key}"] = ms
         sim.close()
-    for w in (1, 2):
-        out[f"pybullet/episodes_per_s_{w}_workers"] = episodes_per_second(
-            w, args.worker_episodes)
+    for w, rate in episodes_per_second((1, 2), args.worker_episodes).items():
+        out[f"pybullet/episodes_per_s_{w}_workers"] = rate
     out["pybullet/speedup_2_workers"] = (out["pybullet/episodes_per_s_2_workers"]
                                          / out["pybullet/episodes_per_s_1_workers"])
     with tempfile.TemporaryDirectory() as tmp:
