@@ -171,7 +171,11 @@ def _method_workers(cfg: TrialsConfig, tasks: list[str], session: Path, echo
             tracker = Tracker(resolve_tracking_uri(cfg.tracking_uri, out), out)
             parent = tracker.start_parent(tracker.experiment(cfg.suite), f"{session.name}__"
                                           f"train_{m}", run_cfg, {"kind": "trials_training"})
-            plan, *_ = train_method(plan, run_cfg, session / m, out, tracker, parent, echo)
+            tags = {"suite": cfg.suite, "method": m, "sim": cfg.sim, "seed": str(cfg.seed),
+                    "variant": str(run_cfg.get("variant", "default")),
+                    "kind": "trials_training"}
+            plan, *_ = train_method(plan, run_cfg, session / m, out, tracker, parent, tags,
+                                    echo)
             tracker.client.set_terminated(parent, "FINISHED")
         workers[m] = Worker(plan.worker)
     return workers

@@ -5,6 +5,7 @@ worker through its config. A resumed run (or a trial session) reuses what was tr
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,7 +15,28 @@ from harness.runtime.episode.method_api import TrainContext
 from harness.runtime.episode.protocol import seed_use
 from harness.runtime.execution.executors import SerialSession, Session
 from harness.runtime.records.progress import job_label, tracked
-from harness.runtime.records.tracking import Tracker
+from harness.runtime.records.tracking import Tracker, git_commit
+
+
+def registered_model_name(method: str, variant: str, task: str) -> str:
+    """The Model Registry's name of a learned method's model for one task,
+    `method.variant.task` (act.default.lift_can): what `base=policy` addresses with
+    models:/NAME/VERSION. Registered names take letters, digits, '.', '_' and '-'."""
+    return ".".join(re.sub(r"[^A-Za-z0-9_-]+", "-", part) for part in (method, variant, task))
+
+
+def _register(tracker: Tracker, parent: str, tags: dict[str, str], echo):
+    """TrainContext.register_model for this run: each task's model a registry version,
+    tagged with what made it."""
+    commit = git_commit()
+
+    def register(artifact_path: str, task: str) -> None:
+        name = registered_model_name(tags["method"], tags["variant"], task)
+        version = tracker.register_model(parent, artifact_path, name,
+                                         {**tags, "task": task, "commit": commit})
+        if version is None:
+            echo(f"not registered (the tracking server is down): {name}")
+    return register
 
 
 def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar: bool, echo):
@@ -25,7 +47,8 @@ def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar:
 
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
-                 parent: str, echo) -> tuple[Plan, dict[str, float], dict[str, dict]]:
+                 parent: str, tags: dict[str, str], echo
+                 ) -> tuple[Plan, dict[str, float], dict[str, dict]]:
     """Train a learning method on training seeds before the protocol; the models it makes
     go to every evaluation worker through its config. A resumed run reuses them."""
     done = run_dir / "train" / "report.json"
@@ -49,7 +72,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
             log_metrics=lambda m, step=None: tracker.log_metrics(parent, m, step),
             log_curve=lambda name, values: tracker.log_curve(parent, name, values),
             log_artifact=lambda p, where=None: tracker.log_path(parent, p, where),
-            log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest))
+            log_dataset=lambda p, name, digest: tracker.log_dataset(parent, p, name, digest),
+            register_model=_register(tracker, parent, tags, echo))
         echo(f"training {plan.worker.method} on training seeds ({', '.join(plan.tasks)})")
         try:
             with seed_use("training"):  # what it runs here itself, too, stays off evaluation

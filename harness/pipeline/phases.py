@@ -28,7 +28,7 @@ from harness.commandline.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.pipeline.matched import log_matched_reference, matched_reference
 from harness.pipeline.method_training import train_method
-from harness.pipeline.plan import ConfigError, Plan, name_variant, plan_run
+from harness.pipeline.plan import ConfigError, Plan, name_variant, plan_run, prepare_base
 from harness.pipeline.state import RunState, default_run_name, resolve_resume
 from harness.pipeline.summary import build_summary, parent_metrics, run_doc, run_tables
 from harness.pipeline.videos import record_videos
@@ -61,7 +61,8 @@ class Run:
     def prepare(self) -> None:
         """The plan, the run folder (or the resumed one) and the parent MLflow run."""
         cfg = self.cfg
-        if cfg.get("resume"):
+        resumed = bool(cfg.get("resume"))
+        if resumed:
             self.run_dir = resolve_resume(self.output_dir, str(cfg["resume"]))
             self.state = RunState.load(self.run_dir / "run.json")
             saved = self.state.data["config"]
@@ -75,6 +76,12 @@ class Run:
             name_variant(cfg)
             name = cfg.get("run_name") or default_run_name(cfg, self.plan.shard)
             self.run_dir = self.output_dir / name
+        self.tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), self.output_dir),
+                               self.output_dir, self.run_dir / OUTBOX)
+        # a learned base's models are found before anything is written: a bad base.model
+        # leaves no run folder behind
+        self.plan = prepare_base(self.plan, self.tracker.uri, self.output_dir / "bases")
+        if not resumed:
             self.state = RunState.create(self.run_dir / "run.json", cfg, name)
         self.run_name = self.state.data["run_name"]
         if str(self.state.data.get("parent_run_id") or "").startswith("offline-") and \
@@ -82,8 +89,6 @@ class Run:
             raise ConfigError(f"run {self.run_name} has MLflow writes waiting from when its "
                               f"tracking server was down: send them first with harness sync "
                               f"{self.run_dir}")
-        self.tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), self.output_dir),
-                               self.output_dir, self.run_dir / OUTBOX)
         self.exp_id = self.tracker.experiment(self.plan.suite.name)
         self.tags = run_tags(cfg, self.plan)
         if not self.state.data["parent_run_id"]:
@@ -100,7 +105,7 @@ class Run:
             return
         self.plan, self.timing, self.diagnostics = train_method(
             self.plan, self.cfg, self.run_dir, self.output_dir, self.tracker, self.parent,
-            self.echo)
+            self.tags, self.echo)
         self.learned = bool(self.timing)
 
     # ------------------------------------------------------------------ evaluate
@@ -239,6 +244,8 @@ def run_tags(cfg: dict[str, Any], plan: Plan) -> dict[str, str]:
             "realism": plan.worker.realism.get("name", "nominal")}
     if plan.shard:
         tags["shard"] = f"{plan.shard[0]}/{plan.shard[1]}"
+    if plan.worker.base_config.get("model"):  # a learned base: which models
+        tags["base_model"] = str(plan.worker.base_config["model"])
     return tags
 
 

@@ -6,12 +6,15 @@ anything is written."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import Any
 
 from harness.kernel.catalog import BASES, METHODS, SIMS
 from harness.kernel.realism import RealismProfile
 from harness.kernel.registry import UnknownName
+from harness.pipeline.lookup import mlflow_run
+from harness.runtime.episode.base_api import BaseContext
 from harness.runtime.episode.protocol import Suite, eval_seed
 from harness.runtime.episode.rollout import RolloutConfig
 from harness.runtime.execution import executors
@@ -166,3 +169,18 @@ def name_variant(cfg: dict[str, Any]) -> None:
         return
     cfg["variant"] = METHODS.get(cfg["method"]["name"]).variant_of(
         settings_of(cfg["method"])) or "default"
+
+
+def prepare_base(plan: Plan, tracking_uri: str, cache_dir: Path) -> Plan:
+    """The plan with the base's settings as the workers get them (BasePolicy.prepare: a
+    learned base finds its models in the run's store and fetches them, once, here)."""
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri)
+    ctx = BaseContext(tasks=plan.tasks, sim=plan.worker.sim, client=client,
+                      find_run=lambda ref: mlflow_run(client, ref), cache_dir=cache_dir)
+    try:
+        config = BASES.get(plan.worker.base).prepare(dict(plan.worker.base_config), ctx)
+    except ValueError as exc:  # UsageError is one too
+        raise ConfigError(str(exc)) from exc
+    return replace(plan, worker=replace(plan.worker, base_config=config))

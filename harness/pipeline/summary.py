@@ -20,6 +20,12 @@ def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> 
         "run_name": run_name,
         "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
         "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
+        # the frozen base, and for a learned one the models it stood on (per task: its run)
+        "base": plan.worker.base,
+        **({"base_model": plan.worker.base_config["model"],
+            "base_runs": {t: r["run_id"] for t, r in
+                          plan.worker.base_config.get("resolved", {}).items()}}
+           if plan.worker.base_config.get("model") else {}),
         "episodes_per_task": plan.episodes,
         "tasks": tasks,
         "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),

@@ -57,6 +57,7 @@ class TrainJob(Job):
 
 class ImitationMethod(Method):
     trains = True
+    standalone = True  # it reads only len(base_chunk): it may be another method's base
     kind = "abstract"
 
     def __init__(self, model_dir: str | None = None, **config: Any) -> None:
@@ -82,6 +83,7 @@ class ImitationMethod(Method):
             ctx.log_artifact(save_mlflow_model(self._model_file(path),
                                                ctx.work_dir / "mlflow" / task),
                              f"models/{task}/policy")
+            ctx.register_model(f"models/{task}/policy", task)
             for name, curve in result["curves"].items():
                 ctx.log_curve(f"train/{task}/{name}", curve)
             loss = result["curves"]["loss"]  # empty with steps=0 (the initialisation)
@@ -114,6 +116,9 @@ class ImitationMethod(Method):
     def variant_of(cls, config: dict[str, Any]) -> str | None:
         """The settings that differ from the defaults, e.g. 'tactile=True,preset=small'."""
         return variant_name(CONFIGS[cls.kind], config)
+
+    def frozen_parts(self) -> list[Any]:
+        return list(self._models.values())
 
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None) -> None:
         self._task = info.task

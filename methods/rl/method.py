@@ -168,6 +168,7 @@ class RLBaseline(Method):
                                          "bounds": job.bounds}))
         for p in (path, interface):
             ctx.log_artifact(p, "models")
+        ctx.register_model(f"models/{path.name}", job.task)
         for name, values in result["curves"].items():
             ctx.log_curve(f"train/{job.task}/{name}", values)
 

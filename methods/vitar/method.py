@@ -158,6 +158,7 @@ class ViTaR(Method):
         policy, egm_curve, ram = fit_policy(train, residuals, names, bounds, self.cfg)
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
+        ctx.register_model(f"models/{path.name}", task)
         modules = (("egm", policy.egm), ("selector", ram.selector), ("scale", ram.scale))
         for label, module in modules:
             if module is not None:

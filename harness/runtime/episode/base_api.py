@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import copy
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +24,19 @@ import numpy as np
 from harness.kernel.chunk import ActionChunk
 from harness.kernel.types import Observation
 from harness.runtime.episode.method_api import EpisodeInfo, Privileged
+
+
+@dataclass(frozen=True)
+class BaseContext:
+    """What a base may use to find what it loads, in the run's process before any worker
+    starts (BasePolicy.prepare): the run's tasks and simulator, its MLflow store, and a
+    folder kept across runs for what it fetches."""
+
+    tasks: tuple[str, ...]
+    sim: str
+    client: Any  # an MlflowClient of the run's store
+    find_run: Callable[[str], Any]  # latest[:tag=value,...], a run id or a run name -> a run
+    cache_dir: Path
 
 
 class BasePolicy(ABC):
@@ -32,6 +48,12 @@ class BasePolicy(ABC):
         if config and self.settings is None:
             raise TypeError(f"base {self.name!r} takes no settings, got {sorted(config)}")
         self.config = config
+
+    @classmethod
+    def prepare(cls, config: dict[str, Any], ctx: BaseContext) -> dict[str, Any]:
+        """The settings the run's workers build this base with, from the user's. A base
+        that loads models finds and fetches them here, once; most take theirs as given."""
+        return config
 
     @abstractmethod
     def begin_episode(self, info: EpisodeInfo, privileged: Privileged | None,

@@ -55,6 +55,9 @@ class Method(ABC):
     # The smallest settings that still exercise learning end to end (the method
     # conformance test trains with them); {} for methods that do not train.
     smoke_settings: dict[str, Any] = {}
+    # True for a policy that acts without a base (it reads only len(base_chunk)): its
+    # trained models may stand as the frozen base of another method (`base=policy`).
+    standalone: bool = False
 
     def __init__(self, **config: Any) -> None:
         if config and self.settings is None:
@@ -83,6 +86,12 @@ class Method(ABC):
         """A name for settings that differ from the defaults (the `variant` tag when the
         user gives none), or None."""
         return None
+
+    def frozen_parts(self) -> list[Any]:
+        """What copies of this method in the same episode state may share, because nothing
+        changes it after training (its loaded networks): a learned base's forks share
+        these and deep-copy the rest (buffers, histories)."""
+        return []
 
 
 # A function that runs jobs (harness.runtime.execution.jobs.Job) on the run's workers and yields
@@ -114,6 +123,9 @@ class TrainContext:
     log_artifact: Callable[[Path, str | None], None] = lambda p, where=None: None
     # a dataset the method trains on (path, name, digest): an MLflow input of the run
     log_dataset: Callable[[Path, str, str], None] = lambda p, name, digest: None
+    # a logged model (its artifact path in the run, the task it is for): a version of the
+    # run's registered model for that task in the MLflow Model Registry
+    register_model: Callable[[str, str], None] = lambda artifact_path, task: None
 
     def identity(self) -> dict[str, Any]:
         """What makes rollouts of this context reproducible: dataset cache keys use it."""

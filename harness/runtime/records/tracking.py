@@ -193,6 +193,26 @@ class Tracker:
         else:
             self.client.log_artifact(run_id, str(path), where)
 
+    def register_model(self, run_id: str, artifact_path: str, name: str,
+                       tags: dict[str, str]) -> str | None:
+        """A logged model as a new version of registered model `name` (created if new),
+        with `tags`; the version, or None when the run is offline (its artifacts wait in
+        the outbox, and a version cannot point at them yet)."""
+        if run_id.startswith("offline-") or getattr(self.client, "offline", False):
+            return None
+        from mlflow.exceptions import MlflowException
+
+        client = getattr(self.client, "_client", self.client)  # the registry is online only
+        try:
+            client.create_registered_model(name)
+        except MlflowException as exc:
+            if "RESOURCE_ALREADY_EXISTS" not in str(exc.error_code):
+                raise
+        run = client.get_run(run_id)
+        version = client.create_model_version(name, f"{run.info.artifact_uri}/{artifact_path}",
+                                              run_id=run_id, tags=tags)
+        return str(version.version)
+
     def log_dataset(self, run_id: str, path: Path, name: str, digest: str) -> None:
         """A training dataset as the run's input (MLflow's Datasets), with its file."""
         import warnings
