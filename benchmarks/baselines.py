@@ -22,12 +22,14 @@ import json
 import time
 from pathlib import Path
 
+from analysis.paired_comparison import compare_records
 from analysis.paper import PAPER_ROWS, PHYSICAL_MEANS
 from analysis.tables import format_methods_table
 from harness.commandline.compose import compose
 from harness.commandline.publish import publish
 from harness.pipeline.phases import run
 from harness.pipeline.plan import plan_run
+from harness.runtime.records.journal import Journal
 
 BASELINES = ("method=act", "method=act method.tactile=true", "method=tactile_vla",
              "method=ppo_option", "method=sac_residual")
@@ -69,6 +71,50 @@ def methods_page(summaries: list[dict], notes: str = "", overrides: str = ""
     return f"Methods on {suite}", table, text
 
 
+def label(summary: dict) -> str:
+    """A run's row name, as the methods table gives it: method (variant)."""
+    return summary["method"] + ("" if summary["variant"] == "default"
+                                else f" ({summary['variant']})")
+
+
+def _records(folder: Path) -> dict[str, list]:
+    journal = Journal(folder / "journal.jsonl")
+    try:
+        by_task: dict[str, list] = {}
+        for r in journal.where(lambda r: True):
+            by_task.setdefault(r.task, []).append(r)
+        return by_task
+    finally:
+        journal.close()
+
+
+def paired_table(runs: list[tuple[dict, Path]]) -> str:
+    """Each run against the reference and against ViTaR (its default run), episode by
+    episode on the same starts, pooled over the tasks: the difference in success rate
+    with its 95% Newcombe interval. Empty without a reference or a ViTaR run."""
+    by_label = {label(s): folder for s, folder in runs}
+    anchors = [a for a in ("reference", "vitar") if a in by_label]
+    if not anchors:
+        return ""
+    records = {name: _records(folder) for name, folder in by_label.items()}
+    heads = {"reference": "it - reference", "vitar": "vitar - it"}
+    rows = ["| method | " + " | ".join(heads[a] for a in anchors) + " |",
+            "|---" * (len(anchors) + 1) + "|"]
+    for name in by_label:
+        cells = []
+        for anchor in anchors:
+            if name == anchor:
+                cells.append("")
+                continue
+            a, b = ((records[anchor], records[name]) if anchor == "reference"
+                    else (records[name], records[anchor]))
+            r = compare_records(a, b).overall
+            cells.append(f"{r.difference:+.3f} [{r.ci_low:+.2f}, {r.ci_high:+.2f}] "
+                         f"({r.pairs} pairs)")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
 def timing_table(rows: list[tuple[str, dict, float]]) -> str:
     """One row per run: its phases' seconds and its whole wall time; then the total."""
     out = ["| run | " + " | ".join(p.removesuffix("_s") + " s" for p in PHASES) + " | wall s |",
@@ -106,7 +152,7 @@ def main() -> None:
     missing = [r for r in args.with_runs if not (Path(r) / "summary.json").exists()]
     if missing:
         raise SystemExit(f"--with: no summary.json in {', '.join(missing)}")
-    summaries, rows, failed = [], [], []
+    summaries, rows, failed, folders = [], [], [], []
     for spec, cfg in configs:
         t0 = time.perf_counter()
         try:
@@ -118,6 +164,7 @@ def main() -> None:
         wall = time.perf_counter() - t0
         summary = json.loads(Path(summary_path).read_text())
         summaries.append(summary)
+        folders.append(Path(summary_path).parent)
         rows.append((spec, summary.get("timing", {}), wall))
         print(f"{spec}: {wall:.0f} s wall, mean success {summary['mean_success_rate']:.3f}",
               flush=True)
@@ -130,9 +177,16 @@ def main() -> None:
                                    sum(s.get("timing", {}).get(p, 0.0) for p in PHASES))
                                   for r, s in zip(args.with_runs, earlier)])
     title, table, notes = methods_page(earlier + summaries, args.notes, " ".join(overrides))
-    print(table, timing, sep="\n\n")
+    paired = paired_table(list(zip(earlier + summaries,
+                                   [Path(r) for r in args.with_runs] + folders)))
+    print(table, paired, timing, sep="\n\n")
     if args.publish:
-        body = table + "\n\n## Wall time of the set, one run after the other\n\n" + timing
+        body = table
+        if paired:
+            body += ("\n\n## Paired on the same starts\n\nPooled over the tasks, episode by "
+                     "episode on the same seeds: the difference in success rate with its 95% "
+                     "Newcombe interval.\n\n" + paired)
+        body += "\n\n## Wall time of the set, one run after the other\n\n" + timing
         print(f"published: {publish(args.publish, title, body, notes)}")
     if failed:
         raise SystemExit("failed runs (the others are above and in output_dir):\n"
