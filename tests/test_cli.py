@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
     ("method=vitar method.use_z=maybe", "method.use_z=maybe"),
     ("sim.engine.bogus=1", "unknown sim.engine (pybullet) setting 'sim.engine.bogus'; valid: "
                            "arm_position_gain, detailed_visuals"),
-    ("base=vla", "unknown base 'vla'; valid: policy, remote, scripted"),
+    ("base=vla", "unknown base 'vla'; valid: openpi, policy, remote, scripted"),
     ("base=remote base.timeout_s=-1", "base remote: remote timeout_s must be a positive number "
                                       "of seconds, got -1.0"),
     ("realism.latency_s=-1", "realism latency_s must be >= 0, got -1.0"),
@@ -149,7 +149,7 @@ def test_list_names_everything_that_can_be_chosen(tmp_path):
     res = harness("list", cwd=tmp_path)
     assert res.returncode == 0
     assert "lift_can" in res.stdout and "reference" in res.stdout and "pybullet" in res.stdout
-    assert "bases:     policy, remote, scripted" in res.stdout
+    assert "bases:     openpi, policy, remote, scripted" in res.stdout
     assert "act, expert, ppo_option, reference, sac_residual, tactile_vla, vitar" in res.stdout
 
 

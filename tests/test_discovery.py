@@ -65,7 +65,7 @@ COMMAND = Command("greet (who= times=)", hello, HelloSettings, positional=("who"
 
 
 def test_the_shipped_bases_and_commands_are_found():
-    assert BASES.names() == ["policy", "remote", "scripted"]
+    assert BASES.names() == ["openpi", "policy", "remote", "scripted"]
     commands = discovery.command_modules()
     assert commands["stability"] == "methods.vitar.commands.stability"  # a method's own
     assert commands["serve-base"] == "harness.commands.serve_base"

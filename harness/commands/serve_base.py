@@ -1,9 +1,11 @@
-"""`harness serve-base`: the scripted reference served over the remote-base protocol, the
-local stand-in for a VLA server (docs/remote_base.md). `harness run base=remote` then runs
-against it; episodes are bit-identical to `base=scripted` when the server's simulator,
-control rate and realism profile are the run's.
+"""`harness serve-base`: the scripted reference served as a frozen-base server, the local
+stand-in for a VLA server (docs/remote_base.md): over the harness's HTTP/JSON protocol
+(`harness run base=remote`) or openpi's websocket protocol (`base=openpi`). Episodes are
+bit-identical to `base=scripted` when the server's simulator, control rate and realism
+profile are the run's.
 
     harness serve-base                       # http://127.0.0.1:8777, PyBullet
+    harness serve-base protocol=openpi       # ws://127.0.0.1:8000, openpi's protocol
     harness serve-base port=0                # a free port, printed on the first line
     harness serve-base sim=maniskill realism=physical
 """
@@ -12,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harness.bases.remote.server import SUITE_REALISM, serve
+from harness.bases.remote.server import SUITE_REALISM
 from harness.commandline.command import Command
 from harness.commandline.compose import DEFAULT_CONTROL_HZ, UsageError, check_names
 from harness.commandline.settings import CommandSettings
@@ -22,8 +24,9 @@ from harness.runtime.episode.protocol import realism_names
 
 @dataclass
 class ServeBaseConfig(CommandSettings):
+    protocol: str = "http"  # http: base=remote's; openpi: openpi's websocket protocol
     host: str = "127.0.0.1"  # loopback only; 0.0.0.0 to serve other machines
-    port: int = 8777  # base=remote's default url; 0: a free port
+    port: int | None = None  # the protocol's default (http 8777, openpi 8000); 0: a free one
     sim: str = "pybullet"
     control_hz: float = DEFAULT_CONTROL_HZ
     # "suite": each task under its suite's profile, as `harness run suite=...` runs it
@@ -34,6 +37,9 @@ class ServeBaseConfig(CommandSettings):
         super().validate()
         check_names(SIMS, [self.sim])
         self.check_choice("realism", [SUITE_REALISM, *realism_names()])
+        self.check_choice("protocol", list(PORTS))
+        if self.port is None:
+            self.port = PORTS[self.protocol]
         if not 0 <= self.port <= 65535:
             raise UsageError(f"port must be in [0, 65535] (0: a free one), got {self.port}")
         if self.control_hz <= 0:
@@ -41,10 +47,18 @@ class ServeBaseConfig(CommandSettings):
         self.check_int("max_sessions")
 
 
+PORTS = {"http": 8777, "openpi": 8000}  # the defaults of base=remote's and base=openpi's url
+
+
 def serve_base(cfg: ServeBaseConfig) -> None:
+    if cfg.protocol == "openpi":
+        from harness.bases.openpi.server import serve
+    else:
+        from harness.bases.remote.server import serve
     serve(cfg.host, cfg.port, cfg.sim, cfg.control_hz, cfg.realism, cfg.max_sessions)
 
 
-COMMAND = Command("the scripted base over HTTP, for `run base=remote` (host=127.0.0.1\n"
-                  "port=8777 or 0 for a free one, sim=pybullet realism=suite|nominal|physical)",
+COMMAND = Command("the scripted base as a server, for `run base=remote` (protocol=http) or\n"
+                  "`run base=openpi` (protocol=openpi); host=127.0.0.1 port=8777|8000 or 0\n"
+                  "for a free one, sim=pybullet realism=suite|nominal|physical",
                   serve_base, ServeBaseConfig)
