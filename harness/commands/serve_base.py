@@ -32,6 +32,7 @@ class ServeBaseConfig(CommandSettings):
     # "suite": each task under its suite's profile, as `harness run suite=...` runs it
     realism: str = SUITE_REALISM
     max_sessions: int = 1024  # least recently used sessions beyond this are dropped
+    request_timeout_s: float = 30.0  # an HTTP request's limit (504 after it)
 
     def validate(self) -> None:
         super().validate()
@@ -44,6 +45,8 @@ class ServeBaseConfig(CommandSettings):
             raise UsageError(f"port must be in [0, 65535] (0: a free one), got {self.port}")
         if self.control_hz <= 0:
             raise UsageError(f"control_hz must be > 0, got {self.control_hz}")
+        if self.request_timeout_s <= 0:
+            raise UsageError(f"request_timeout_s must be > 0, got {self.request_timeout_s}")
         self.check_int("max_sessions")
 
 
@@ -55,7 +58,8 @@ def serve_base(cfg: ServeBaseConfig) -> None:
         from harness.bases.openpi.server import serve
     else:
         from harness.bases.remote.server import serve
-    serve(cfg.host, cfg.port, cfg.sim, cfg.control_hz, cfg.realism, cfg.max_sessions)
+    serve(cfg.host, cfg.port, cfg.sim, cfg.control_hz, cfg.realism, cfg.max_sessions,
+          cfg.request_timeout_s)
 
 
 COMMAND = Command("the scripted base as a server, for `run base=remote` (protocol=http) or\n"

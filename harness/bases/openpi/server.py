@@ -30,8 +30,8 @@ MAX_MESSAGE = 64 << 20  # bytes: two 224 x 224 images and a state are under 1 MB
 
 
 class OpenpiSessions:
-    """Connections mapped onto the service's sessions, one call into it at a time (its
-    simulators are shared)."""
+    """Connections mapped onto the service's sessions (the service is thread-safe: each
+    connection's thread calls it directly)."""
 
     def __init__(self, service: ScriptedBaseService) -> None:
         self.service = service
@@ -50,34 +50,39 @@ class OpenpiSessions:
     def infer(self, token: str, obs: Any) -> dict[str, Any]:
         if not isinstance(obs, dict):
             raise RequestError(400, f"an inference takes a dict, got {type(obs).__name__}")
+        if FORK_KEY in obs:
+            return self._fork(token, obs[FORK_KEY])
         with self._lock:
-            if FORK_KEY in obs:
-                return self._fork(token, obs[FORK_KEY])
-            if self._sessions.get(token) is None:
-                episode = obs.get(EPISODE_KEY)
-                if not isinstance(episode, dict):
-                    raise RequestError(400, f"the first inference of a connection needs "
-                                            f"{EPISODE_KEY!r} (task, seed, chunk_size: this "
-                                            f"server simulates the scripted base's "
-                                            f"perception), or {FORK_KEY!r}")
-                self._sessions[token] = self.service.reset(episode)["session"]
-            reply = self.service.act({"session": self._sessions[token],
-                                      "observation": obs.get(OBSERVATION_KEY)})
+            session = self._sessions.get(token)
+        if session is None:
+            episode = obs.get(EPISODE_KEY)
+            if not isinstance(episode, dict):
+                raise RequestError(400, f"the first inference of a connection needs "
+                                        f"{EPISODE_KEY!r} (task, seed, chunk_size: this server "
+                                        f"simulates the scripted base's perception), or "
+                                        f"{FORK_KEY!r}")
+            session = self.service.reset(episode)["session"]
+            with self._lock:
+                self._sessions[token] = session
+        reply = self.service.act({"session": session, "observation": obs.get(OBSERVATION_KEY)})
         return {"actions": np.array(reply["actions"], dtype=np.float64)}
 
     def _fork(self, token: str, parent: Any) -> dict[str, Any]:
-        source = self._sessions.get(parent) if isinstance(parent, str) else None
+        with self._lock:
+            source = self._sessions.get(parent) if isinstance(parent, str) else None
         if source is None:
             raise RequestError(404, f"no session {parent!r} to fork (its connection closed, "
                                     f"or it has not started an episode)")
-        self._sessions[token] = self.service.fork({"session": source})["session"]
+        forked = self.service.fork({"session": source})["session"]
+        with self._lock:
+            self._sessions[token] = forked
         return {SESSION_KEY: token}
 
     def close(self, token: str) -> None:
         with self._lock:
             session = self._sessions.pop(token, None)
-            if session is not None:
-                self.service.close({"session": session})
+        if session is not None:
+            self.service.close({"session": session})
 
 
 def make_server(service: ScriptedBaseService, host: str, port: int):
@@ -112,9 +117,10 @@ def make_server(service: ScriptedBaseService, host: str, port: int):
 
 
 def serve(host: str, port: int, sim: str, control_hz: float, realism: str,
-          max_sessions: int) -> None:
+          max_sessions: int, request_timeout_s: float = 30.0) -> None:
     """Serve until interrupted; prints `serving base scripted on ws://HOST:PORT` once it
-    accepts connections (port 0: a free one, named there)."""
+    accepts connections (port 0: a free one, named there). `request_timeout_s` is not
+    enforced here: openpi's clients keep their own deadline (base=openpi's timeout_s)."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)  # as in every harness worker: the hand-over must match to the bit

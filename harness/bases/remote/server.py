@@ -9,18 +9,25 @@ returns the script's chunk. Served episodes are then bit-identical to in-process
 the server's simulator, control rate and realism profile are the run's: the first /act of
 each episode checks the harness's hand-over state against the server's own and refuses a
 mismatch, rather than serving a script built for another scene.
+
+The HTTP layer is aiohttp: requests larger than MAX_REQUEST get 413, a request that takes
+longer than `request_timeout_s` gets 504 (and its session is dropped, being mid-call),
+anything malformed a 4xx, and the server stays up. Sessions are served concurrently: a
+simulator is locked only while a /reset builds an episode on it, a session only while it
+is asked; the scripted base's /act never touches a simulator.
 """
 
 from __future__ import annotations
 
+import asyncio
 import json
 import secrets
 import sys
 import threading
 import traceback
 from collections import OrderedDict
-from dataclasses import dataclass
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -40,6 +47,7 @@ from harness.tasks.base import Task
 # different simulator or realism profile puts it millimetres away; the same one, exactly.
 HANDOVER_TOLERANCE = 1e-6
 SUITE_REALISM = "suite"  # each task under its suite's realism profile, as the runs use
+MAX_REQUEST = 16 << 20  # bytes: two 224 x 224 PNG images in base64 are under 1 MB
 
 
 class RequestError(ValueError):
@@ -54,11 +62,14 @@ class RequestError(ValueError):
 class Session:
     base: ScriptedReference
     handover: RobotState | None  # the server's own, until the first /act has checked it
+    lock: threading.Lock = field(default_factory=threading.Lock)  # one call at a time
 
 
 class ScriptedBaseService:
-    """The protocol's endpoints over sessions of the scripted reference. Not thread-safe:
-    the HTTP layer makes one call at a time (the simulators are shared by every session)."""
+    """The protocol's endpoints over sessions of the scripted reference, safe to call from
+    many threads: a simulator is locked while /reset builds an episode on it (they are
+    shared by every session), a session while it is asked, the session table while it
+    changes."""
 
     def __init__(self, sim: str = "pybullet", control_hz: float = 20.0,
                  realism: str = SUITE_REALISM, max_sessions: int = 1024) -> None:
@@ -71,6 +82,8 @@ class ScriptedBaseService:
             p: make_sim(sim, control_hz, realism=load_realism(p)) for p in sorted(profiles)}
         self.tasks: dict[str, Task] = {}
         self.sessions: OrderedDict[str, Session] = OrderedDict()  # least recently used first
+        self._sim_locks = {p: threading.Lock() for p in self.sims}
+        self._table = threading.Lock()
 
     def describe(self) -> str:
         return f"sim={self.sim_name}, control_hz={self.control_hz}, realism={self.realism}"
@@ -103,11 +116,14 @@ class ScriptedBaseService:
         if seed < 0 or chunk_size < 1:
             raise RequestError(400, f"seed must be >= 0 and chunk_size >= 1, got seed={seed}, "
                                     f"chunk_size={chunk_size}")
-        task = self.tasks.setdefault(name, TASKS.get(name)())
-        sim = self._sim(name)
-        base = ScriptedReference()
-        start_episode(sim, task, base, seed, RolloutConfig(chunk_size=chunk_size))
-        return {"session": self._store(Session(base, sim.perceived_robot()))}
+        profile = self._profile(name)
+        with self._sim_locks[profile]:
+            task = self.tasks.setdefault(name, TASKS.get(name)())
+            sim = self.sims[profile]
+            base = ScriptedReference()
+            start_episode(sim, task, base, seed, RolloutConfig(chunk_size=chunk_size))
+            handover = sim.perceived_robot()
+        return {"session": self._store(Session(base, handover))}
 
     def act(self, req: dict[str, Any]) -> dict[str, Any]:
         session = self._session(req)
@@ -115,38 +131,50 @@ class ScriptedBaseService:
             obs = decode_observation(req.get("observation"))
         except ValueError as exc:
             raise RequestError(400, f"bad observation: {exc}") from exc
-        if session.handover is not None and obs.step == 0:
-            self._check_handover(session.handover, obs.robot)
-            session.handover = None
-        return encode_chunk(session.base.act(obs))
+        with session.lock:
+            if session.handover is not None and obs.step == 0:
+                self._check_handover(session.handover, obs.robot)
+                session.handover = None
+            return encode_chunk(session.base.act(obs))
 
     def fork(self, req: dict[str, Any]) -> dict[str, Any]:
         session = self._session(req)
-        return {"session": self._store(Session(session.base.fork(), session.handover))}
+        with session.lock:
+            copy = Session(session.base.fork(), session.handover)
+        return {"session": self._store(copy)}
 
     def close(self, req: dict[str, Any]) -> dict[str, Any]:
-        return {"closed": self.sessions.pop(_get(req, "session", str), None) is not None}
+        key = _get(req, "session", str)
+        with self._table:
+            return {"closed": self.sessions.pop(key, None) is not None}
+
+    def drop(self, req: Any) -> None:
+        """Forget the session a request named, if any (a call that timed out mid-way)."""
+        if isinstance(req, dict) and isinstance(req.get("session"), str):
+            with self._table:
+                self.sessions.pop(req["session"], None)
 
     # ------------------------------------------------------------------ helpers
-    def _sim(self, task: str) -> SimAdapter:
-        profile = realism_of_task(task) if self.realism == SUITE_REALISM else self.realism
-        return self.sims[profile]
+    def _profile(self, task: str) -> str:
+        return realism_of_task(task) if self.realism == SUITE_REALISM else self.realism
 
     def _store(self, session: Session) -> str:
         key = secrets.token_hex(8)
-        self.sessions[key] = session
-        while len(self.sessions) > self.max_sessions:  # clients that never close
-            self.sessions.popitem(last=False)
+        with self._table:
+            self.sessions[key] = session
+            while len(self.sessions) > self.max_sessions:  # clients that never close
+                self.sessions.popitem(last=False)
         return key
 
     def _session(self, req: dict[str, Any]) -> Session:
         key = _get(req, "session", str)
-        if key not in self.sessions:
-            raise RequestError(404, f"unknown session {key!r}: closed, or evicted (this "
-                                    f"server keeps the {self.max_sessions} most recently "
-                                    f"used)")
-        self.sessions.move_to_end(key)
-        return self.sessions[key]
+        with self._table:
+            if key not in self.sessions:
+                raise RequestError(404, f"unknown session {key!r}: closed, or evicted (this "
+                                        f"server keeps the {self.max_sessions} most "
+                                        f"recently used)")
+            self.sessions.move_to_end(key)
+            return self.sessions[key]
 
     def _check_handover(self, ours: RobotState, theirs: RobotState) -> None:
         off = max(float(np.max(np.abs(ours.ee_pose.p - theirs.ee_pose.p))),
@@ -172,76 +200,80 @@ def _get(req: dict[str, Any], key: str, kind: type) -> Any:
 
 
 # ------------------------------------------------------------------ HTTP
-def make_server(service: ScriptedBaseService, host: str, port: int) -> ThreadingHTTPServer:
-    """A threaded HTTP server (one thread per connection: each harness worker keeps one
-    open) that hands requests to `service` one at a time."""
-    lock = threading.Lock()
+def make_app(service: ScriptedBaseService, request_timeout_s: float = 30.0):
+    """The aiohttp application: each request's service call runs on a thread of its own
+    (sessions concurrently), within `request_timeout_s`."""
+    from aiohttp import web
 
-    class Handler(BaseHTTPRequestHandler):
-        protocol_version = "HTTP/1.1"  # keep-alive: one connection per harness worker
-        # headers and body are two writes: with Nagle's algorithm on, the body waits for
-        # the client's delayed ACK, 40 ms a step
-        disable_nagle_algorithm = True
+    pool = ThreadPoolExecutor(max_workers=32, thread_name_prefix="serve-base")
 
-        def do_GET(self) -> None:  # noqa: N802 - http.server's naming
-            self._serve("GET")
+    def reply(status: int, body: dict[str, Any]):
+        return web.json_response(body, status=status, dumps=json.dumps)
 
-        def do_POST(self) -> None:  # noqa: N802
-            self._serve("POST")
-
-        def _serve(self, method: str) -> None:
-            status = 200
+    async def handle(request: web.Request) -> web.Response:
+        payload: Any = None
+        try:
+            if request.method == "POST":
+                try:
+                    payload = json.loads(await request.read())
+                except ValueError as exc:
+                    raise RequestError(400, f"the body is not JSON: {exc}") from exc
+            elif request.method != "GET":
+                raise RequestError(405, f"method {request.method} not allowed; GET or POST")
+            loop = asyncio.get_running_loop()
+            call = loop.run_in_executor(pool, service.handle, request.method,
+                                        request.path_qs, payload)
             try:
-                payload = self._payload() if method == "POST" else None
-                with lock:
-                    reply = service.handle(method, self.path, payload)
-            except RequestError as exc:
-                status, reply = exc.status, {"error": str(exc)}
-            except Exception as exc:  # the harness shows the message; the log the trace
-                traceback.print_exc(file=sys.stderr)
-                status, reply = 500, {"error": f"{type(exc).__name__}: {exc}"}
-            body = json.dumps(reply).encode()
-            self.send_response(status)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(body)))
-            self.end_headers()
-            self.wfile.write(body)
+                return reply(200, await asyncio.wait_for(call, request_timeout_s))
+            except asyncio.TimeoutError:
+                service.drop(payload)  # its state may be half-way through the call
+                raise RequestError(504, f"{request.method} {request.path} took longer than "
+                                        f"request_timeout_s={request_timeout_s} s; its "
+                                        f"session is dropped") from None
+        except RequestError as exc:
+            return reply(exc.status, {"error": str(exc)})
+        except web.HTTPException:
+            raise  # aiohttp's own (413: the body is over MAX_REQUEST)
+        except Exception as exc:  # noqa: BLE001 - the harness shows the message; the log the trace
+            traceback.print_exc(file=sys.stderr)
+            return reply(500, {"error": f"{type(exc).__name__}: {exc}"})
 
-        def _payload(self) -> Any:
-            length = self.headers.get("Content-Length")
-            if length is None or not length.isdigit():
-                raise RequestError(411, "a POST needs a Content-Length")
-            try:
-                return json.loads(self.rfile.read(int(length)))
-            except ValueError as exc:
-                raise RequestError(400, f"the body is not JSON: {exc}") from exc
-
-        def log_message(self, format: str, *args: Any) -> None:  # noqa: A002
-            pass  # a line per step would flood the log; errors go to stderr above
-
-    server = ThreadingHTTPServer((host, port), Handler)
-    server.daemon_threads = True
-    return server
+    app = web.Application(client_max_size=MAX_REQUEST)
+    app.router.add_route("*", "/{tail:.*}", handle)
+    app.on_cleanup.append(lambda _app: asyncio.get_running_loop().run_in_executor(
+        None, pool.shutdown))
+    return app
 
 
 def serve(host: str = "127.0.0.1", port: int = 8777, sim: str = "pybullet",
           control_hz: float = 20.0, realism: str = SUITE_REALISM,
-          max_sessions: int = 1024) -> None:
+          max_sessions: int = 1024, request_timeout_s: float = 30.0) -> None:
     """Serve until interrupted. The line `serving base scripted on http://HOST:PORT` is
     printed once the server accepts requests (port 0: a free port, named there)."""
+    from aiohttp import web
     from threadpoolctl import threadpool_limits
 
     # One BLAS thread, as in every harness worker: the last bits of a linear solve depend
     # on the thread count, and the hand-over must be the harness's to the bit.
     threadpool_limits(1)
     service = ScriptedBaseService(sim, control_hz, realism, max_sessions)
-    server = make_server(service, host, port)
-    print(f"serving base scripted on http://{host}:{server.server_port} "
-          f"({service.describe()})", flush=True)
+
+    async def main() -> None:
+        runner = web.AppRunner(make_app(service, request_timeout_s), access_log=None)
+        await runner.setup()
+        site = web.TCPSite(runner, host, port)
+        await site.start()
+        bound = runner.addresses[0][1]  # port 0: the one it took
+        print(f"serving base scripted on http://{host}:{bound} ({service.describe()})",
+              flush=True)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await runner.cleanup()
+
     try:
-        server.serve_forever()
+        asyncio.run(main())
     except KeyboardInterrupt:
         pass
     finally:
-        server.server_close()
         service.shutdown()
