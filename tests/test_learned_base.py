@@ -199,3 +199,45 @@ def test_a_trained_act_registers_its_models_and_stands_as_the_base_of_a_run(tmp_
     assert episodes("over_act") == episodes("act")
     summary = json.loads((out / "over_act" / "summary.json").read_text())
     assert summary["base"] == "policy"
+
+
+@pytest.mark.parametrize("protocol", ["http", "openpi"])
+def test_a_served_frozen_act_runs_the_in_process_episodes(sim, act_dir, protocol):
+    """`harness serve-base base=policy`: the frozen ACT behind either protocol, the client
+    sending the scene estimate and m, gives the in-process episodes bit for bit."""
+    from harness.bases.openpi.client import OpenpiBase
+    from harness.bases.remote.client import RemoteBase
+    from harness.bases.remote.server import BaseService
+    from harness.runtime.episode.rollout import run_episode
+    from tests.test_remote_base import Recorder, outcome
+
+    config = {"model": "runs:/local", "resolved": act_base(act_dir).policy_settings.resolved}
+    service = BaseService("pybullet", 20.0, "nominal", base="policy", base_config=config)
+    if protocol == "http":
+        from tests.test_remote_server import Served
+
+        served = Served(service)
+        client = RemoteBase(url=f"http://127.0.0.1:{served.port}", scene=True, touch=["m"])
+        stop = served.close
+    else:
+        import threading
+
+        from harness.bases.openpi.server import make_server
+
+        server = make_server(service, "127.0.0.1", 0)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        client = OpenpiBase(url=f"ws://127.0.0.1:{server.socket.getsockname()[1]}",
+                            scene=True, touch=["m"])
+        stop = server.shutdown
+    try:
+        task = TASKS.get(TASK)()
+        here, there = Recorder(), Recorder()
+        a = run_episode(sim, task, here, act_base(act_dir), SEED)
+        b = run_episode(sim, task, there, client, SEED)
+    finally:
+        client.close()
+        stop()
+        service.shutdown()
+    assert outcome(b) == outcome(a), b.error
+    assert len(there.chunks) == len(here.chunks) > 0
+    assert all(np.array_equal(x, y) for x, y in zip(here.chunks, there.chunks))

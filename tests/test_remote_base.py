@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from harness.bases.remote.client import HttpJson, RemoteBase, RemoteSettings
-from harness.bases.remote.server import RequestError, ScriptedBaseService
+from harness.bases.remote.server import BaseService, RequestError
 from harness.bases.remote.wire import decode_observation, decode_png
 from harness.bases.scripted import ScriptedReference
 from harness.kernel.catalog import BASES
@@ -175,7 +175,7 @@ def test_observations_cross_the_wire_exactly_with_camera_images(sim):
 
 
 def test_the_server_drops_the_least_recently_used_session_beyond_its_limit():
-    service = ScriptedBaseService(realism="nominal", max_sessions=2)
+    service = BaseService(realism="nominal", max_sessions=2)
     try:
         reset = {"task": "lift_can", "instruction": "", "horizon": 100, "seed": 1,
                  "chunk_size": 8}

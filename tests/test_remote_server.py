@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harness.bases.remote.server import MAX_REQUEST, ScriptedBaseService, make_app
+from harness.bases.remote.server import MAX_REQUEST, BaseService, make_app
 
 
 class Served:
@@ -69,7 +69,7 @@ class Served:
 
 @pytest.fixture(scope="module")
 def service():
-    s = ScriptedBaseService("pybullet", 20.0, "nominal")
+    s = BaseService("pybullet", 20.0, "nominal")
     yield s
     s.shutdown()
 

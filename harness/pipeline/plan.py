@@ -171,16 +171,23 @@ def name_variant(cfg: dict[str, Any]) -> None:
         settings_of(cfg["method"])) or "default"
 
 
-def prepare_base(plan: Plan, tracking_uri: str, cache_dir: Path) -> Plan:
-    """The plan with the base's settings as the workers get them (BasePolicy.prepare: a
-    learned base finds its models in the run's store and fetches them, once, here)."""
+def prepare_base_config(base: str, config: dict[str, Any], tasks: tuple[str, ...], sim: str,
+                        tracking_uri: str, cache_dir: Path) -> dict[str, Any]:
+    """A base's settings as its workers (or a server) get them (BasePolicy.prepare: a
+    learned base finds its models in the store and fetches them, once, here)."""
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri)
-    ctx = BaseContext(tasks=plan.tasks, sim=plan.worker.sim, client=client,
+    ctx = BaseContext(tasks=tasks, sim=sim, client=client,
                       find_run=lambda ref: mlflow_run(client, ref), cache_dir=cache_dir)
     try:
-        config = BASES.get(plan.worker.base).prepare(dict(plan.worker.base_config), ctx)
+        return BASES.get(base).prepare(dict(config), ctx)
     except ValueError as exc:  # UsageError is one too
         raise ConfigError(str(exc)) from exc
+
+
+def prepare_base(plan: Plan, tracking_uri: str, cache_dir: Path) -> Plan:
+    """The plan with the base's settings prepared for its workers."""
+    config = prepare_base_config(plan.worker.base, plan.worker.base_config, plan.tasks,
+                                 plan.worker.sim, tracking_uri, cache_dir)
     return replace(plan, worker=replace(plan.worker, base_config=config))

@@ -18,7 +18,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
-from harness.bases.remote.wire import encode_observation
+from harness.bases.remote.wire import TOUCH, encode_observation
 from harness.kernel.geometry import quat_to_rotvec
 from harness.kernel.types import ACTION_DIM, CAMERAS, Observation
 
@@ -60,6 +60,10 @@ class OpenpiSettings:
     # normalised actions needs its scale here)
     action_scale: tuple[float, ...] = (1.0,) * ACTION_DIM
     harness_keys: bool = True
+    # in harness/observation: the scene estimate and the tactile descriptors (m, z), which a
+    # learned policy served by `harness serve-base base=policy` reads
+    scene: bool = False
+    touch: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         parts = urlsplit(self.url)
@@ -86,6 +90,11 @@ class OpenpiSettings:
             raise ValueError(f"openpi action_scale must be {ACTION_DIM} finite numbers, got "
                              f"{list(self.action_scale)!r}")
         object.__setattr__(self, "action_scale", scale)
+        touch = tuple(self.touch)
+        if any(t not in TOUCH for t in touch) or len(set(touch)) != len(touch):
+            raise ValueError(f"openpi touch {list(touch)!r}: each one of {', '.join(TOUCH)}, at "
+                             f"most once")
+        object.__setattr__(self, "touch", touch)
         if isinstance(self.image_size, bool) or not isinstance(self.image_size, int) \
                 or not 16 <= self.image_size <= 1024:
             raise ValueError(f"openpi image_size must be an integer in [16, 1024], got "
@@ -102,7 +111,7 @@ def request(obs: Observation, s: OpenpiSettings, episode: dict[str, Any]) -> dic
                                         dtype=np.uint8)
     if s.harness_keys:
         out[EPISODE_KEY] = episode
-        out[OBSERVATION_KEY] = encode_observation(obs)
+        out[OBSERVATION_KEY] = encode_observation(obs, scene=s.scene, touch=s.touch)
     return out
 
 

@@ -1,10 +1,11 @@
-"""The scripted reference served in openpi's websocket protocol: `harness serve-base
-protocol=openpi`, the local stand-in for an openpi policy server.
+"""A frozen base served in openpi's websocket protocol: `harness serve-base
+protocol=openpi`, the local stand-in for an openpi policy server (the scripted reference by
+default, or a frozen learned policy: `base=policy`).
 
 On connecting, a client gets the server's metadata (msgpack), then sends one dict per
 inference and gets {"actions": (chunk_size, 7) float64} back; an error is a text frame,
 as openpi's own server sends it. Each connection is a session of the remote-base service
-(harness.bases.remote.server.ScriptedBaseService): the first dict with `harness/episode`
+(harness.bases.remote.server.BaseService): the first dict with `harness/episode`
 starts its episode on the same seed, `harness/observation` is what it acts on, and a
 first dict {"harness/fork": SESSION} makes the connection a copy of another's session
 (restored-state branches). Episodes are then the in-process base's, bit for bit, when the
@@ -24,7 +25,7 @@ from openpi_client import msgpack_numpy
 
 from harness import __version__
 from harness.bases.openpi.mapping import EPISODE_KEY, FORK_KEY, OBSERVATION_KEY, SESSION_KEY
-from harness.bases.remote.server import RequestError, ScriptedBaseService
+from harness.bases.remote.server import BaseService, RequestError
 
 MAX_MESSAGE = 64 << 20  # bytes: two 224 x 224 images and a state are under 1 MB
 
@@ -33,7 +34,7 @@ class OpenpiSessions:
     """Connections mapped onto the service's sessions (the service is thread-safe: each
     connection's thread calls it directly)."""
 
-    def __init__(self, service: ScriptedBaseService) -> None:
+    def __init__(self, service: BaseService) -> None:
         self.service = service
         self._lock = threading.Lock()
         self._sessions: dict[str, str | None] = {}  # connection token -> service session
@@ -41,7 +42,7 @@ class OpenpiSessions:
     def metadata(self, token: str) -> dict[str, Any]:
         with self._lock:
             self._sessions[token] = None
-        return {"name": "harness-scripted", "version": __version__,
+        return {"name": f"harness-{self.service.base_name}", "version": __version__,
                 "harness": {"session": token, "forks": True,
                             "sim": self.service.sim_name,
                             "control_hz": self.service.control_hz,
@@ -85,7 +86,7 @@ class OpenpiSessions:
             self.service.close({"session": session})
 
 
-def make_server(service: ScriptedBaseService, host: str, port: int):
+def make_server(service: BaseService, host: str, port: int):
     """A websockets server, one thread per connection."""
     import websockets.sync.server
 
@@ -117,16 +118,17 @@ def make_server(service: ScriptedBaseService, host: str, port: int):
 
 
 def serve(host: str, port: int, sim: str, control_hz: float, realism: str,
-          max_sessions: int, request_timeout_s: float = 30.0) -> None:
+          max_sessions: int, request_timeout_s: float = 30.0, base: str = "scripted",
+          base_config: dict[str, Any] | None = None) -> None:
     """Serve until interrupted; prints `serving base scripted on ws://HOST:PORT` once it
     accepts connections (port 0: a free one, named there). `request_timeout_s` is not
     enforced here: openpi's clients keep their own deadline (base=openpi's timeout_s)."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)  # as in every harness worker: the hand-over must match to the bit
-    service = ScriptedBaseService(sim, control_hz, realism, max_sessions)
+    service = BaseService(sim, control_hz, realism, max_sessions, base, base_config)
     server = make_server(service, host, port)
-    print(f"serving base scripted on ws://{host}:{server.socket.getsockname()[1]} "
+    print(f"serving base {base} on ws://{host}:{server.socket.getsockname()[1]} "
           f"(openpi protocol; {service.describe()})", flush=True)
     try:
         server.serve_forever()

@@ -27,6 +27,7 @@ import numpy as np
 
 from harness.bases.remote.wire import (
     PROTOCOL_VERSION,
+    TOUCH,
     RemoteBaseError,
     encode_observation,
     parse_chunk,
@@ -46,6 +47,10 @@ class RemoteSettings:
     cameras: tuple[str, ...] = ()
     image_width: int = 224  # OpenVLA's input resolution
     image_height: int = 224
+    # The scene estimate and the tactile descriptors (m, z) with every observation: what a
+    # learned policy served as the base reads (`harness serve-base base=policy`)
+    scene: bool = False
+    touch: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         parts = urlsplit(self.url)
@@ -68,6 +73,11 @@ class RemoteSettings:
             raise ValueError(f"remote cameras {list(cameras)!r}: each one of "
                              f"{', '.join(CAMERAS)}, at most once")
         object.__setattr__(self, "cameras", cameras)  # Hydra gives a list
+        touch = tuple(self.touch)
+        if any(t not in TOUCH for t in touch) or len(set(touch)) != len(touch):
+            raise ValueError(f"remote touch {list(touch)!r}: each one of {', '.join(TOUCH)}, at "
+                             f"most once")
+        object.__setattr__(self, "touch", touch)
         for key in ("image_width", "image_height"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or not 16 <= value <= 1024:
@@ -219,7 +229,8 @@ class RemoteBase(BasePolicy):
         s = self.remote
         reply = self._http.post("/act", {
             "session": self._session,
-            "observation": encode_observation(obs, s.cameras, s.image_width, s.image_height)})
+            "observation": encode_observation(obs, s.cameras, s.image_width, s.image_height,
+                                              s.scene, s.touch)})
         try:
             return parse_chunk(reply, self._chunk_size)
         except ValueError as exc:

@@ -1,5 +1,8 @@
-"""The scripted reference served over the remote-base protocol (harness.runtime.
-remote_protocol): the local stand-in for a VLA server, started by `harness serve-base`.
+"""A frozen base served over the remote-base protocol (harness.bases.remote.wire): the
+local stand-in for a VLA server, started by `harness serve-base`. It serves the scripted
+reference (the default) or any other base that needs no server of its own, such as a
+frozen learned policy (`base=policy`), which reads the scene estimate and touch the client
+sends.
 
 The scripted reference simulates its perception from the scene at the hand-over, so the
 server keeps simulators of its own: on /reset it resets its copy of the task on the same
@@ -34,9 +37,11 @@ import numpy as np
 
 from harness import __version__
 from harness.bases.remote.wire import PROTOCOL_VERSION, decode_observation, encode_chunk
-from harness.bases.scripted import ScriptedReference
+from harness.kernel.catalog import BASES
 from harness.kernel.sim import SimAdapter
 from harness.kernel.types import RobotState
+from harness.runtime.episode.base_api import BasePolicy
+from harness.runtime.episode.method_api import EpisodeInfo
 from harness.runtime.episode.protocol import load_realism, realism_of_task
 from harness.runtime.episode.rollout import RolloutConfig, start_episode
 from harness.runtime.episode.simulator import make_sim
@@ -47,6 +52,7 @@ from harness.tasks.base import Task
 # different simulator or realism profile puts it millimetres away; the same one, exactly.
 HANDOVER_TOLERANCE = 1e-6
 SUITE_REALISM = "suite"  # each task under its suite's realism profile, as the runs use
+SERVED_ELSEWHERE = ("remote", "openpi")  # bases that are clients themselves
 MAX_REQUEST = 16 << 20  # bytes: two 224 x 224 PNG images in base64 are under 1 MB
 
 
@@ -60,21 +66,31 @@ class RequestError(ValueError):
 
 @dataclass
 class Session:
-    base: ScriptedReference
+    base: BasePolicy
     handover: RobotState | None  # the server's own, until the first /act has checked it
     lock: threading.Lock = field(default_factory=threading.Lock)  # one call at a time
 
 
-class ScriptedBaseService:
-    """The protocol's endpoints over sessions of the scripted reference, safe to call from
-    many threads: a simulator is locked while /reset builds an episode on it (they are
-    shared by every session), a session while it is asked, the session table while it
-    changes."""
+class BaseService:
+    """The protocol's endpoints over sessions of one base, safe to call from many threads:
+    a simulator is locked while /reset builds an episode on it (they are shared by every
+    session), a session while it is asked, the session table while it changes.
+
+    A privileged base (the scripted reference) simulates its perception from the scene, so
+    /reset rebuilds the episode on the server's own simulator, as the harness does
+    in-process; any other starts from the episode's facts alone. Each session's base is a
+    fork of one built at start (a learned base's networks are loaded once, and shared)."""
 
     def __init__(self, sim: str = "pybullet", control_hz: float = 20.0,
-                 realism: str = SUITE_REALISM, max_sessions: int = 1024) -> None:
+                 realism: str = SUITE_REALISM, max_sessions: int = 1024,
+                 base: str = "scripted", base_config: dict[str, Any] | None = None) -> None:
+        if base in SERVED_ELSEWHERE:
+            raise ValueError(f"base={base} is itself a client of a server; serve one of "
+                             f"{', '.join(n for n in BASES.names() if n not in SERVED_ELSEWHERE)}")
         self.sim_name, self.control_hz, self.realism = sim, control_hz, realism
         self.max_sessions = max_sessions
+        self.base_name = base
+        self._prototype = BASES.get(base)(**(base_config or {}))
         # realism profile -> simulator, made now: a broken engine fails before serving
         profiles = ({realism_of_task(t) for t in TASKS.names()} if realism == SUITE_REALISM
                     else {realism})
@@ -86,7 +102,8 @@ class ScriptedBaseService:
         self._table = threading.Lock()
 
     def describe(self) -> str:
-        return f"sim={self.sim_name}, control_hz={self.control_hz}, realism={self.realism}"
+        return (f"base={self.base_name}, sim={self.sim_name}, control_hz={self.control_hz}, "
+                f"realism={self.realism}")
 
     def handle(self, method: str, path: str, payload: Any) -> dict[str, Any]:
         routes = {("GET", "/health"): self.health, ("POST", "/reset"): self.reset,
@@ -104,7 +121,7 @@ class ScriptedBaseService:
 
     # ------------------------------------------------------------------ endpoints
     def health(self) -> dict[str, Any]:
-        return {"name": "scripted", "version": __version__, "protocol": PROTOCOL_VERSION,
+        return {"name": self.base_name, "version": __version__, "protocol": PROTOCOL_VERSION,
                 "sim": self.sim_name, "control_hz": self.control_hz, "realism": self.realism,
                 "sessions": len(self.sessions)}
 
@@ -117,12 +134,22 @@ class ScriptedBaseService:
             raise RequestError(400, f"seed must be >= 0 and chunk_size >= 1, got seed={seed}, "
                                     f"chunk_size={chunk_size}")
         profile = self._profile(name)
+        base = self._prototype.fork()
         with self._sim_locks[profile]:
             task = self.tasks.setdefault(name, TASKS.get(name)())
-            sim = self.sims[profile]
-            base = ScriptedReference()
-            start_episode(sim, task, base, seed, RolloutConfig(chunk_size=chunk_size))
-            handover = sim.perceived_robot()
+            if not base.privileged:  # it starts from what the episode says, as in-process
+                handover = None
+                info = EpisodeInfo(task.name, task.instruction, task.horizon)
+            else:
+                sim = self.sims[profile]
+                start_episode(sim, task, base, seed, RolloutConfig(chunk_size=chunk_size))
+                handover = sim.perceived_robot()
+        if handover is None:
+            try:
+                base.begin_episode(info, None, chunk_size)
+            except Exception as exc:  # e.g. a learned base with no model for the task
+                raise RequestError(400, f"base {self.base_name} cannot start {name}: "
+                                        f"{exc}") from exc
         return {"session": self._store(Session(base, handover))}
 
     def act(self, req: dict[str, Any]) -> dict[str, Any]:
@@ -200,7 +227,7 @@ def _get(req: dict[str, Any], key: str, kind: type) -> Any:
 
 
 # ------------------------------------------------------------------ HTTP
-def make_app(service: ScriptedBaseService, request_timeout_s: float = 30.0):
+def make_app(service: BaseService, request_timeout_s: float = 30.0):
     """The aiohttp application: each request's service call runs on a thread of its own
     (sessions concurrently), within `request_timeout_s`."""
     from aiohttp import web
@@ -247,7 +274,8 @@ def make_app(service: ScriptedBaseService, request_timeout_s: float = 30.0):
 
 def serve(host: str = "127.0.0.1", port: int = 8777, sim: str = "pybullet",
           control_hz: float = 20.0, realism: str = SUITE_REALISM,
-          max_sessions: int = 1024, request_timeout_s: float = 30.0) -> None:
+          max_sessions: int = 1024, request_timeout_s: float = 30.0,
+          base: str = "scripted", base_config: dict[str, Any] | None = None) -> None:
     """Serve until interrupted. The line `serving base scripted on http://HOST:PORT` is
     printed once the server accepts requests (port 0: a free port, named there)."""
     from aiohttp import web
@@ -256,7 +284,7 @@ def serve(host: str = "127.0.0.1", port: int = 8777, sim: str = "pybullet",
     # One BLAS thread, as in every harness worker: the last bits of a linear solve depend
     # on the thread count, and the hand-over must be the harness's to the bit.
     threadpool_limits(1)
-    service = ScriptedBaseService(sim, control_hz, realism, max_sessions)
+    service = BaseService(sim, control_hz, realism, max_sessions, base, base_config)
 
     async def main() -> None:
         runner = web.AppRunner(make_app(service, request_timeout_s), access_log=None)
@@ -264,7 +292,7 @@ def serve(host: str = "127.0.0.1", port: int = 8777, sim: str = "pybullet",
         site = web.TCPSite(runner, host, port)
         await site.start()
         bound = runner.addresses[0][1]  # port 0: the one it took
-        print(f"serving base scripted on http://{host}:{bound} ({service.describe()})",
+        print(f"serving base {base} on http://{host}:{bound} ({service.describe()})",
               flush=True)
         try:
             await asyncio.Event().wait()

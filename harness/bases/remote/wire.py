@@ -22,7 +22,13 @@ OBSERVATION (what a real robot gives a camera-driven policy; never touch or cont
                "gripper_command": float,          # m per finger, the last command
                "joint_positions": [7 floats]},    # rad
      "proprio": [9 floats],            # ee_position, ee_quaternion, opening, command
-     "images": {"head": "<base64 PNG>", "wrist": "<base64 PNG>"}}  # only those asked for
+     "images": {"head": "<base64 PNG>", "wrist": "<base64 PNG>"},  # only those asked for
+     "objects": [floats],              # the scene estimate's vector (base.scene=true)
+     "tactile": {"m": [21], "z": [45]}}  # both pads' descriptors asked for (base.touch)
+
+A scripted VLA stand-in reads none of the last two; a learned policy served as the base
+(`harness serve-base base=policy`) reads the scene estimate and the marker descriptor m,
+as it does in-process.
 
 An action is delta_ee: dx dy dz (m), drx dry drz (rad, world-frame rotation vector), and
 the absolute gripper opening per finger (m, 0 = closed, 0.039 = open). The harness clips
@@ -56,9 +62,14 @@ class RemoteBaseError(RuntimeError):
 
 
 # ------------------------------------------------------------------ observation
+TOUCH = ("m", "z")  # the tactile descriptors an observation may carry
+
+
 def encode_observation(obs: Observation, cameras: tuple[str, ...] = (), width: int = 224,
-                       height: int = 224) -> dict[str, Any]:
-    """The JSON observation of `obs`, with PNG images of the named cameras."""
+                       height: int = 224, scene: bool = False,
+                       touch: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The JSON observation of `obs`, with PNG images of the named cameras, and the scene
+    estimate and the tactile descriptors when asked."""
     r = obs.robot
     out: dict[str, Any] = {
         "step": int(obs.step), "instruction": str(obs.instruction),
@@ -70,7 +81,38 @@ def encode_observation(obs: Observation, cameras: tuple[str, ...] = (), width: i
     }
     if cameras:
         out["images"] = {name: encode_png(obs.camera(name, width, height)) for name in cameras}
+    if scene:
+        out["objects"] = _floats(obs.objects())
+    if touch:
+        out["tactile"] = {k: _floats(getattr(obs.tactile, k)) for k in touch}
     return out
+
+
+class _SentEstimate:
+    """The scene estimate as it crossed the wire: its vector (what Observation.objects()
+    returns)."""
+
+    def __init__(self, vector: np.ndarray) -> None:
+        self._vector = vector
+
+    def vector(self) -> np.ndarray:
+        return self._vector.copy()
+
+
+class SentTactile:
+    """The tactile descriptors that crossed the wire; reading one that was not sent says
+    which to send."""
+
+    def __init__(self, values: dict[str, np.ndarray]) -> None:
+        self._values = values
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if name not in self._values:
+            raise ValueError(f"the observation carries no tactile {name!r}: the client sends "
+                             f"{sorted(self._values) or 'none'} (base.touch=[m,z] sends both)")
+        return self._values[name].copy()
 
 
 def decode_observation(raw: Any) -> Observation:
@@ -88,8 +130,19 @@ def decode_observation(raw: Any) -> Observation:
                        ee_pose=ee, gripper_opening=_number(robot, "gripper_opening"),
                        gripper_command=_number(robot, "gripper_command"), pad_poses={})
     step = _field(raw, "step", int, "observation")
+    extra: dict[str, Any] = {}
+    if "objects" in raw:
+        vector = np.array(_list(raw, "objects"), dtype=float)
+        extra["_estimate"] = lambda: _SentEstimate(vector)
+    if "tactile" in raw:
+        sent = _field(raw, "tactile", dict, "observation")
+        bad = sorted(set(sent) - set(TOUCH))
+        if bad:
+            raise ValueError(f"observation tactile has {bad}; valid: {', '.join(TOUCH)}")
+        extra["tactile"] = SentTactile({k: np.array(_list(sent, k), dtype=float)
+                                        for k in sent})
     return Observation(step=step, instruction=_field(raw, "instruction", str, "observation"),
-                       robot=state, contacts={})
+                       robot=state, contacts={}, **extra)
 
 
 # ------------------------------------------------------------------ action chunk
@@ -159,6 +212,15 @@ def _number(raw: dict, key: str) -> float:
             not math.isfinite(value):
         raise ValueError(f"robot {key!r} must be a finite number, got {value!r}")
     return float(value)
+
+
+def _list(raw: dict, key: str) -> list[float]:
+    value = raw.get(key)
+    if not isinstance(value, list) or not all(
+            not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+            for v in value):
+        raise ValueError(f"{key!r} must be a list of finite numbers, got {value!r}"[:300])
+    return [float(v) for v in value]
 
 
 def _vector(raw: dict, key: str, n: int) -> list[float]:
