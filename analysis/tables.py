@@ -58,6 +58,17 @@ def format_oracle_table(summary: dict) -> str:
     return "\n".join(rows)
 
 
+def run_label(summary: dict) -> str:
+    """A run's row name: method (variant), and the frozen base when it is not the scripted
+    one (`vitar over act`)."""
+    label = summary["method"] + ("" if summary["variant"] == "default"
+                                 else f" ({summary['variant']})")
+    base = summary.get("base", "scripted")
+    if base != "scripted":
+        label += f" over {summary.get('base_method') or base}"
+    return label
+
+
 def format_methods_table(summaries: list[dict], paper: dict[str, tuple[float, ...]] | None = None,
                          task_order: tuple[str, ...] | None = None) -> str:
     """Markdown: one row per run (method and variant) with each task's successes and Wilson
@@ -67,7 +78,7 @@ def format_methods_table(summaries: list[dict], paper: dict[str, tuple[float, ..
     rows = ["| method | " + " | ".join(tasks) + " | mean | unsafe | train s | eval s |",
             "|---" * (len(tasks) + 5) + "|"]
     for s in summaries:
-        label = s["method"] + ("" if s["variant"] == "default" else f" ({s['variant']})")
+        label = run_label(s)
         cells = []
         for t in tasks:
             r = s["tasks"].get(t)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from analysis.paired_comparison import compare_records
 from analysis.paper import PAPER_ROWS, PHYSICAL_MEANS
-from analysis.tables import format_methods_table
+from analysis.tables import format_methods_table, run_label
 from harness.commandline.compose import compose
 from harness.commandline.publish import publish
 from harness.pipeline.phases import run
@@ -71,12 +71,6 @@ def methods_page(summaries: list[dict], notes: str = "", overrides: str = ""
     return f"Methods on {suite}", table, text
 
 
-def label(summary: dict) -> str:
-    """A run's row name, as the methods table gives it: method (variant)."""
-    return summary["method"] + ("" if summary["variant"] == "default"
-                                else f" ({summary['variant']})")
-
-
 def _records(folder: Path) -> dict[str, list]:
     journal = Journal(folder / "journal.jsonl")
     try:
@@ -92,13 +86,16 @@ def paired_table(runs: list[tuple[dict, Path]]) -> str:
     """Each run against the reference and against ViTaR (its default run), episode by
     episode on the same starts, pooled over the tasks: the difference in success rate
     with its 95% Newcombe interval. Empty without a reference or a ViTaR run."""
-    by_label = {label(s): folder for s, folder in runs}
-    anchors = [a for a in ("reference", "vitar") if a in by_label]
+    by_label = {run_label(s): folder for s, folder in runs}
+    # the anchors: the base alone (the reference row, over whatever base) and ViTaR
+    anchors = [next((n for n in by_label if n.split(" over ")[0] == a), None)
+               for a in ("reference", "vitar")]
+    anchors = [a for a in anchors if a is not None]
     if not anchors:
         return ""
     records = {name: _records(folder) for name, folder in by_label.items()}
-    heads = {"reference": "it - reference", "vitar": "vitar - it"}
-    rows = ["| method | " + " | ".join(heads[a] for a in anchors) + " |",
+    rows = ["| method | " + " | ".join(f"it - {a}" if a.startswith("reference") else
+                                       f"{a} - it" for a in anchors) + " |",
             "|---" * (len(anchors) + 1) + "|"]
     for name in by_label:
         cells = []
@@ -106,7 +103,7 @@ def paired_table(runs: list[tuple[dict, Path]]) -> str:
             if name == anchor:
                 cells.append("")
                 continue
-            a, b = ((records[anchor], records[name]) if anchor == "reference"
+            a, b = ((records[anchor], records[name]) if anchor.startswith("reference")
                     else (records[name], records[anchor]))
             r = compare_records(a, b).overall
             cells.append(f"{r.difference:+.3f} [{r.ci_low:+.2f}, {r.ci_high:+.2f}] "

@@ -23,6 +23,8 @@ def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> 
         # the frozen base, and for a learned one the models it stood on (per task: its run)
         "base": plan.worker.base,
         **({"base_model": plan.worker.base_config["model"],
+            "base_method": next((r["method"] for r in
+                                 plan.worker.base_config.get("resolved", {}).values()), None),
             "base_runs": {t: r["run_id"] for t, r in
                           plan.worker.base_config.get("resolved", {}).items()}}
            if plan.worker.base_config.get("model") else {}),
