@@ -24,7 +24,7 @@ from pathlib import Path
 
 from analysis.paired_comparison import compare_records
 from analysis.paper import PAPER_ROWS, PHYSICAL_MEANS
-from analysis.tables import format_methods_table, run_label
+from analysis.tables import format_methods_table, format_oracle_table, run_label
 from harness.commandline.compose import compose
 from harness.commandline.publish import publish
 from harness.pipeline.phases import run
@@ -183,6 +183,11 @@ def main() -> None:
             body += ("\n\n## Paired on the same starts\n\nPooled over the tasks, episode by "
                      "episode on the same seeds: the difference in success rate with its 95% "
                      "Newcombe interval.\n\n" + paired)
+        for summary in earlier + summaries:  # ViTaR's: what its residuals could have fixed
+            if "diagnostics" in summary:
+                body += (f"\n\n## Held-out branch groups of {run_label(summary)}\n\n"
+                         "Training seeds; the oracle is the best of each group's branches.\n\n"
+                         + format_oracle_table(summary))
         body += "\n\n## Wall time of the set, one run after the other\n\n" + timing
         print(f"published: {publish(args.publish, title, body, notes)}")
     if failed:
