@@ -103,9 +103,10 @@ def test_a_hung_job_is_stopped_by_its_time_limit():
     import time
 
     t0 = time.monotonic()
+    # 10 s: the quick job must not be timed out while a loaded machine starts its worker
     out = list(executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1)],
-                             workers=2, faults=pool.Faults(job_timeout_s=3)))
-    assert 1 in out and ("lost", 0, "timed out after 3 s; tried 1 time(s)") in out
+                             workers=2, faults=pool.Faults(job_timeout_s=10)))
+    assert 1 in out and ("lost", 0, "timed out after 10 s; tried 1 time(s)") in out
     assert time.monotonic() - t0 < 60
 
 
