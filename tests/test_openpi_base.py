@@ -6,14 +6,9 @@ as an error record naming the URL."""
 
 from __future__ import annotations
 
-import os
 import re
-import select
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,36 +21,16 @@ from harness.runtime.episode.rollout import RolloutConfig, observe, run_episode,
 from harness.runtime.episode.simulator import make_sim
 from harness.tasks import TASKS
 from methods.reference import FrozenReference
+from tests.served_base import served_base
 from tests.test_remote_base import Recorder, outcome
-
-ROOT = Path(__file__).resolve().parent.parent
-SERVING = re.compile(r"serving base scripted on (ws://127\.0\.0\.1:\d+)")
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     """`harness serve-base protocol=openpi` on a free port, this checkout's code; its URL."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    log_path = tmp_path_factory.mktemp("serve_openpi") / "stderr.log"
-    with open(log_path, "w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "harness", "serve-base",
-                                 "protocol=openpi", "port=0", "realism=nominal"], cwd=ROOT,
-                                env=env, stdout=subprocess.PIPE, stderr=log, text=True)
-        try:
-            ready, _, _ = select.select([proc.stdout], [], [], 60)
-            line = proc.stdout.readline() if ready else ""
-            match = SERVING.search(line)
-            assert match, (f"the server did not start: {line!r}, exit code {proc.poll()}, "
-                           f"stderr: {log_path.read_text()[-2000:]}")
-            yield match.group(1)
-        finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+    with served_base(tmp_path_factory.mktemp("serve_openpi"), "protocol=openpi",
+                     "realism=nominal") as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
