@@ -38,7 +38,10 @@ class Served:
 
         def run() -> None:
             self.loop = asyncio.new_event_loop()
-            self.loop.run_until_complete(main())
+            try:
+                self.loop.run_until_complete(main())
+            finally:
+                self.loop.close()  # else its ResourceWarning lands in a later test
 
         self.thread = threading.Thread(target=run, daemon=True)
         self.thread.start()

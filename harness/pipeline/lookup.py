@@ -17,6 +17,7 @@ from analysis.paired_comparison import Comparison, compare_records, format_compa
 from harness.commandline.compose import UsageError
 from harness.kernel.types import EpisodeRecord
 from harness.runtime.records.journal import Journal
+from harness.runtime.records.numerics import numerics_differences
 from harness.runtime.records.tracking import method_runs, resolve_tracking_uri
 
 RUN_TAGS = ("suite", "method", "sim", "base", "variant", "seed", "protocol", "realism", "role")
@@ -101,6 +102,7 @@ def download(client, run_id: str, path: str, dst: Path) -> Path:
 class LoadedRun:
     label: str  # how the report names it
     records: dict[str, list[EpisodeRecord]]  # task: episodes
+    numerics: dict[str, str] | None = None  # what decided its bits; None: not recorded
 
 
 def _from_folder(folder: Path) -> LoadedRun:
@@ -113,7 +115,9 @@ def _from_folder(folder: Path) -> LoadedRun:
         journal.close()
     if not by_task:
         raise UsageError(f"run folder {folder} has no journaled episodes")
-    return LoadedRun(folder.name, by_task)
+    summary = folder / "summary.json"
+    numerics = json.loads(summary.read_text()).get("numerics") if summary.exists() else None
+    return LoadedRun(folder.name, by_task, numerics)
 
 
 def _from_mlflow(client, run) -> LoadedRun:
@@ -132,7 +136,9 @@ def _from_mlflow(client, run) -> LoadedRun:
     if not by_task:
         raise UsageError(f"MLflow run {run.info.run_id} ({run.info.run_name}) has no task "
                          f"runs with episodes")
-    return LoadedRun(run.info.run_name or run.info.run_id, dict(sorted(by_task.items())))
+    raw = run.data.tags.get("numerics")
+    return LoadedRun(run.info.run_name or run.info.run_id, dict(sorted(by_task.items())),
+                     json.loads(raw) if raw else None)
 
 
 def load_run(ref: str, output_dir: str, tracking_uri: str | None = None) -> LoadedRun:
@@ -155,4 +161,10 @@ def compare_runs(a_ref: str, b_ref: str, output_dir: str, tracking_uri: str | No
         comparison = compare_records(a.records, b.records, alpha, margin)
     except ValueError as exc:
         raise UsageError(f"cannot compare {a.label} with {b.label}: {exc}") from exc
-    return comparison, format_comparison(comparison, a.label, b.label)
+    text = format_comparison(comparison, a.label, b.label)
+    differ = numerics_differences(a.numerics, b.numerics)
+    if differ:  # a last-bit difference is another contact-rich episode
+        text = (f"A and B ran with different numerics ({', '.join(differ)}): their episodes "
+                f"cannot be identical one by one, so only the statistical verdicts below "
+                f"apply.\n\n" + text)
+    return comparison, text

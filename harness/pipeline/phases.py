@@ -33,6 +33,7 @@ from harness.pipeline.state import RunState, default_run_name, resolve_resume
 from harness.pipeline.summary import build_summary, parent_metrics, run_doc, run_tables
 from harness.pipeline.videos import record_videos
 from harness.runtime.records.journal import Journal
+from harness.runtime.records.numerics import numerics_fingerprint, numerics_id
 from harness.runtime.records.outbox import OUTBOX, pending
 from harness.runtime.records.progress import Progress, say
 from harness.runtime.records.tracking import Tracker, resolve_tracking_uri
@@ -246,6 +247,9 @@ def run_tags(cfg: dict[str, Any], plan: Plan) -> dict[str, str]:
         tags["shard"] = f"{plan.shard[0]}/{plan.shard[1]}"
     if plan.worker.base_config.get("model"):  # a learned base: which models
         tags["base_model"] = str(plan.worker.base_config["model"])
+    fingerprint = numerics_fingerprint()  # compare reads it to say whether bits can match
+    tags["numerics_id"] = numerics_id(fingerprint)
+    tags["numerics"] = json.dumps(fingerprint, sort_keys=True)
     return tags
 
 

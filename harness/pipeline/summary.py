@@ -10,6 +10,7 @@ from analysis.tables import format_matched_table, format_oracle_table, format_ru
 from harness.pipeline.plan import Plan
 from harness.pipeline.state import RunState
 from harness.runtime.records.journal import Journal
+from harness.runtime.records.numerics import numerics_fingerprint
 
 
 def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> dict:
@@ -29,6 +30,9 @@ def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> 
                           plan.worker.base_config.get("resolved", {}).items()}}
            if plan.worker.base_config.get("model") else {}),
         "episodes_per_task": plan.episodes,
+        # what decides the last bits (harness.runtime.records.numerics): runs of different
+        # numerics cannot be identical episode for episode
+        "numerics": numerics_fingerprint(),
         "tasks": tasks,
         "mean_success_rate": sum(s["success_rate"] for s in tasks.values()) / len(tasks),
         "unsafe_rate": sum(s["unsafe"] for s in tasks.values()) / n if n else 0.0,
