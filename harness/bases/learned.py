@@ -72,7 +72,17 @@ class LearnedBase(BasePolicy):
     @classmethod
     def prepare(cls, config: dict[str, Any], ctx: BaseContext) -> dict[str, Any]:
         settings = PolicyBaseSettings(**config)
-        resolved = {task: _resolve(settings.model, task, ctx) for task in ctx.tasks}
+        os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # a log
+        model = settings.model
+        # only a registry name with {task} names a run per task; the other forms, one run
+        one_run = None if model.startswith("models:/") else _named_run(model, ctx)
+        runs: dict[str, _Run] = {}  # run id -> its facts, looked up once for all its tasks
+        resolved = {}
+        for task in ctx.tasks:
+            run_id = one_run or _registered_run(ctx.client, model, task)
+            if run_id not in runs:
+                runs[run_id] = _run_facts(settings.model, run_id, ctx)
+            resolved[task] = runs[run_id].fetch(settings.model, task, ctx)
         return {"model": settings.model, "resolved": resolved}
 
     # ------------------------------------------------------------------ the base
@@ -107,18 +117,46 @@ class LearnedBase(BasePolicy):
 
 
 # ---------------------------------------------------------------------- resolution
-def _resolve(model: str, task: str, ctx: BaseContext) -> dict[str, Any]:
-    """One task's model: the run that trained it, fetched into the cache."""
-    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # a log, not a tty
-    client = ctx.client
-    if model.startswith("models:/"):
-        run_id = _registered_run(client, model, task)
-    elif model.startswith("runs:/"):
+def _named_run(model: str, ctx: BaseContext) -> str:
+    """The run of runs:/RUN_ID, latest:..., a run id or a run name."""
+    if model.startswith("runs:/"):
         run_id = model.removeprefix("runs:/").strip("/").split("/")[0]
         if not run_id:
             raise ValueError(f"base.model {model!r}: runs:/ needs a run id")
-    else:
-        run_id = ctx.find_run(model).info.run_id
+        return run_id
+    return ctx.find_run(model).info.run_id
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What a run's tasks share: the method, its settings, the models it logged."""
+
+    run_id: str
+    method: str
+    method_config: dict[str, Any]
+    trained_in: str | None
+    files: frozenset[str]
+
+    def fetch(self, model: str, task: str, ctx: BaseContext) -> dict[str, Any]:
+        """This task's entry of the resolved settings, its model file fetched."""
+        name = next((f"{task}{ext}" for ext in MODEL_FILES if f"{task}{ext}" in self.files),
+                    None)
+        if name is None:
+            trained = sorted(Path(f).stem for f in self.files if f.endswith(MODEL_FILES))
+            raise ValueError(f"base.model {model!r}: run {self.run_id} ({self.method}) has no "
+                             f"model for task {task!r}; it trained "
+                             f"{', '.join(trained) or 'none'}")
+        folder = _mkdir(ctx.cache_dir / self.run_id / "models")
+        if not (folder / name).exists():
+            ctx.client.download_artifacts(self.run_id, f"models/{name}", str(folder))
+        return {"run_id": self.run_id, "method": self.method,
+                "method_config": self.method_config,
+                # a policy trained in one engine may stand in another: this says which
+                "model_dir": str(folder), "trained_in": self.trained_in}
+
+
+def _run_facts(model: str, run_id: str, ctx: BaseContext) -> _Run:
+    client = ctx.client
     try:
         run = client.get_run(run_id)
     except Exception as exc:  # MLflow's own error names the store
@@ -132,19 +170,9 @@ def _resolve(model: str, task: str, ctx: BaseContext) -> dict[str, Any]:
                          f"{', '.join(standalone)}")
     config = json.loads(Path(client.download_artifacts(
         run_id, "config.json", str(_mkdir(ctx.cache_dir / run_id)))).read_text())
-    files = {Path(a.path).name for a in client.list_artifacts(run_id, "models")}
-    name = next((f"{task}{ext}" for ext in MODEL_FILES if f"{task}{ext}" in files), None)
-    if name is None:
-        trained = sorted(Path(f).stem for f in files if f.endswith(MODEL_FILES))
-        raise ValueError(f"base.model {model!r}: run {run_id} ({method}) has no model for "
-                         f"task {task!r}; it trained {', '.join(trained) or 'none'}")
-    folder = _mkdir(ctx.cache_dir / run_id / "models")
-    if not (folder / name).exists():
-        client.download_artifacts(run_id, f"models/{name}", str(folder))  # a file: into it
-    return {"run_id": run_id, "method": method,
-            "method_config": {k: v for k, v in config["method"].items() if k != "name"},
-            # a policy trained in one engine may stand in another: this says which it was
-            "model_dir": str(folder), "trained_in": config.get("sim", {}).get("name")}
+    files = frozenset(Path(a.path).name for a in client.list_artifacts(run_id, "models"))
+    return _Run(run_id, method, {k: v for k, v in config["method"].items() if k != "name"},
+                config.get("sim", {}).get("name"), files)
 
 
 VERSION = re.compile(r"^models:/(?P<name>[^/@]+)(?:/(?P<version>[^/]+)|@(?P<alias>[^/]+))$")
