@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harness.bases.remote.server import SUITE_REALISM
+from harness.bases.remote.server import SERVED_ELSEWHERE, SUITE_REALISM
 from harness.commandline.command import Command
 from harness.commandline.compose import DEFAULT_CONTROL_HZ, UsageError, check_names
 from harness.commandline.settings import StoreSettings
@@ -43,7 +43,7 @@ class ServeBaseConfig(StoreSettings):
         super().validate()
         check_names(SIMS, [self.sim])
         check_names(BASES, [self.base])
-        if self.base in ("remote", "openpi"):
+        if self.base in SERVED_ELSEWHERE:
             raise UsageError(f"base={self.base} is a client of a server, not one; serve "
                              f"scripted or policy")
         if (self.base == "policy") != (self.model is not None):

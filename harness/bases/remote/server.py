@@ -91,9 +91,12 @@ class BaseService:
         self.max_sessions = max_sessions
         self.base_name = base
         self._prototype = BASES.get(base)(**(base_config or {}))
-        # realism profile -> simulator, made now: a broken engine fails before serving
-        profiles = ({realism_of_task(t) for t in TASKS.names()} if realism == SUITE_REALISM
-                    else {realism})
+        # realism profile -> simulator, made now: a broken engine fails before serving (only
+        # a privileged base rebuilds episodes; another never touches one)
+        profiles: set[str] = set()
+        if self._prototype.privileged:
+            profiles = ({realism_of_task(t) for t in TASKS.names()}
+                        if realism == SUITE_REALISM else {realism})
         self.sims: dict[str, SimAdapter] = {
             p: make_sim(sim, control_hz, realism=load_realism(p)) for p in sorted(profiles)}
         self.tasks: dict[str, Task] = {}
@@ -133,20 +136,19 @@ class BaseService:
         if seed < 0 or chunk_size < 1:
             raise RequestError(400, f"seed must be >= 0 and chunk_size >= 1, got seed={seed}, "
                                     f"chunk_size={chunk_size}")
-        profile = self._profile(name)
+        task = self.tasks.setdefault(name, TASKS.get(name)())
         base = self._prototype.fork()
-        with self._sim_locks[profile]:
-            task = self.tasks.setdefault(name, TASKS.get(name)())
-            if not base.privileged:  # it starts from what the episode says, as in-process
-                handover = None
-                info = EpisodeInfo(task.name, task.instruction, task.horizon)
-            else:
+        if base.privileged:  # it simulates its perception: the episode rebuilt here
+            profile = self._profile(name)
+            with self._sim_locks[profile]:
                 sim = self.sims[profile]
                 start_episode(sim, task, base, seed, RolloutConfig(chunk_size=chunk_size))
                 handover = sim.perceived_robot()
-        if handover is None:
+        else:  # it starts from what the episode says, as in-process
+            handover = None
             try:
-                base.begin_episode(info, None, chunk_size)
+                base.begin_episode(EpisodeInfo(task.name, task.instruction, task.horizon),
+                                   None, chunk_size)
             except Exception as exc:  # e.g. a learned base with no model for the task
                 raise RequestError(400, f"base {self.base_name} cannot start {name}: "
                                         f"{exc}") from exc
