@@ -38,6 +38,7 @@ from harness.commandline.settings import PublishSettings, StoreSettings
 from harness.kernel.catalog import METHODS, SIMS
 from harness.kernel.types import EpisodeRecord
 from harness.pipeline.method_training import train_method
+from harness.pipeline.phases import run_tags
 from harness.pipeline.plan import plan_run
 from harness.runtime.episode.protocol import eval_seed, load_suite, suite_names
 from harness.runtime.execution.jobs import EpisodeJob
@@ -171,9 +172,7 @@ def _method_workers(cfg: TrialsConfig, tasks: list[str], session: Path, echo
             tracker = Tracker(resolve_tracking_uri(cfg.tracking_uri, out), out)
             parent = tracker.start_parent(tracker.experiment(cfg.suite), f"{session.name}__"
                                           f"train_{m}", run_cfg, {"kind": "trials_training"})
-            tags = {"suite": cfg.suite, "method": m, "sim": cfg.sim, "seed": str(cfg.seed),
-                    "variant": str(run_cfg.get("variant", "default")),
-                    "kind": "trials_training"}
+            tags = {**run_tags(run_cfg, plan), "kind": "trials_training"}
             plan, *_ = train_method(plan, run_cfg, session / m, out, tracker, parent, tags,
                                     echo)
             tracker.client.set_terminated(parent, "FINISHED")

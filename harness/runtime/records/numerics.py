@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
@@ -37,7 +38,13 @@ def _cpu_model() -> str:
 
 def numerics_fingerprint() -> dict[str, str]:
     """This process's numerics: CPU, the SIMD features numpy dispatches to, torch's CPU
-    capability, the BLAS and its core type, and the libraries' versions."""
+    capability, the BLAS and its core type, and the libraries' versions (read once: a
+    run asks for its tags and again for its summary)."""
+    return dict(_fingerprint())
+
+
+@lru_cache(maxsize=1)
+def _fingerprint() -> tuple[tuple[str, str], ...]:
     import numpy as np
     import torch
     from threadpoolctl import threadpool_info
@@ -51,7 +58,7 @@ def numerics_fingerprint() -> dict[str, str]:
            "numpy_simd": " ".join(simd), "torch_cpu": torch.backends.cpu.get_cpu_capability(),
            "blas": "; ".join(blas) or "none"}
     out.update({f"version/{d}": _version(d) for d in LIBRARIES})
-    return out
+    return tuple(out.items())
 
 
 def numerics_id(fingerprint: dict[str, str]) -> str:
