@@ -26,7 +26,7 @@ from harness.bases.openpi.mapping import (
     chunk_of,
     request,
 )
-from harness.bases.remote.wire import RemoteBaseError
+from harness.bases.remote.wire import RemoteBaseError, episode_request
 from harness.kernel.types import Observation
 from harness.runtime.episode.base_api import BasePolicy
 from harness.runtime.episode.method_api import EpisodeInfo, Privileged
@@ -104,9 +104,7 @@ class OpenpiBase(BasePolicy):
                              "needs the episode (it is declared privileged)")
         self.close()
         self._chunk_size = int(chunk_size)
-        self._episode = {"task": info.task, "instruction": info.instruction,
-                         "horizon": int(info.horizon), "seed": int(privileged.episode.seed),
-                         "chunk_size": self._chunk_size}
+        self._episode = episode_request(info, privileged.episode.seed, chunk_size)
         self._conn = _Connection(self.openpi)
 
     def act(self, obs: Observation) -> np.ndarray:

@@ -30,6 +30,7 @@ from harness.bases.remote.wire import (
     TOUCH,
     RemoteBaseError,
     encode_observation,
+    episode_request,
     parse_chunk,
 )
 from harness.kernel.types import CAMERAS, Observation
@@ -218,9 +219,8 @@ class RemoteBase(BasePolicy):
         if not self._checked:
             self._check_server()
         self._close_session()
-        reply = self._http.post("/reset", {
-            "task": info.task, "instruction": info.instruction, "horizon": int(info.horizon),
-            "seed": int(privileged.episode.seed), "chunk_size": int(chunk_size)})
+        reply = self._http.post("/reset", episode_request(info, privileged.episode.seed,
+                                                          chunk_size))
         self._session, self._chunk_size = self._session_of(reply, "/reset"), int(chunk_size)
 
     def act(self, obs: Observation) -> np.ndarray:

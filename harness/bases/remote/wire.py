@@ -62,6 +62,13 @@ class RemoteBaseError(RuntimeError):
 
 
 # ------------------------------------------------------------------ observation
+def episode_request(info: Any, seed: int, chunk_size: int) -> dict[str, Any]:
+    """What starts a session (/reset's body; openpi's `harness/episode`): the episode's
+    facts (`info`: the EpisodeInfo every method is told) and its seed."""
+    return {"task": info.task, "instruction": info.instruction, "horizon": int(info.horizon),
+            "seed": int(seed), "chunk_size": int(chunk_size)}
+
+
 TOUCH = ("m", "z")  # the tactile descriptors an observation may carry
 
 
