@@ -18,7 +18,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
-from harness.bases.remote.wire import TOUCH, encode_observation
+from harness.bases.remote.wire import check_touch, encode_observation
 from harness.kernel.geometry import quat_to_rotvec
 from harness.kernel.types import ACTION_DIM, CAMERAS, Observation
 
@@ -90,11 +90,7 @@ class OpenpiSettings:
             raise ValueError(f"openpi action_scale must be {ACTION_DIM} finite numbers, got "
                              f"{list(self.action_scale)!r}")
         object.__setattr__(self, "action_scale", scale)
-        touch = tuple(self.touch)
-        if any(t not in TOUCH for t in touch) or len(set(touch)) != len(touch):
-            raise ValueError(f"openpi touch {list(touch)!r}: each one of {', '.join(TOUCH)}, at "
-                             f"most once")
-        object.__setattr__(self, "touch", touch)
+        object.__setattr__(self, "touch", check_touch(self.touch, "openpi"))
         if isinstance(self.image_size, bool) or not isinstance(self.image_size, int) \
                 or not 16 <= self.image_size <= 1024:
             raise ValueError(f"openpi image_size must be an integer in [16, 1024], got "

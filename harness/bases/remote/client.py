@@ -27,8 +27,8 @@ import numpy as np
 
 from harness.bases.remote.wire import (
     PROTOCOL_VERSION,
-    TOUCH,
     RemoteBaseError,
+    check_touch,
     encode_observation,
     episode_request,
     parse_chunk,
@@ -74,11 +74,7 @@ class RemoteSettings:
             raise ValueError(f"remote cameras {list(cameras)!r}: each one of "
                              f"{', '.join(CAMERAS)}, at most once")
         object.__setattr__(self, "cameras", cameras)  # Hydra gives a list
-        touch = tuple(self.touch)
-        if any(t not in TOUCH for t in touch) or len(set(touch)) != len(touch):
-            raise ValueError(f"remote touch {list(touch)!r}: each one of {', '.join(TOUCH)}, at "
-                             f"most once")
-        object.__setattr__(self, "touch", touch)
+        object.__setattr__(self, "touch", check_touch(self.touch, "remote"))
         for key in ("image_width", "image_height"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or not 16 <= value <= 1024:

@@ -72,6 +72,16 @@ def episode_request(info: Any, seed: int, chunk_size: int) -> dict[str, Any]:
 TOUCH = ("m", "z")  # the tactile descriptors an observation may carry
 
 
+def check_touch(touch: Any, who: str) -> tuple[str, ...]:
+    """A client's `touch` setting as a tuple; ValueError naming it unless each entry is one
+    of TOUCH, at most once."""
+    out = tuple(touch)
+    if any(t not in TOUCH for t in out) or len(set(out)) != len(out):
+        raise ValueError(f"{who} touch {list(out)!r}: each one of {', '.join(TOUCH)}, at "
+                         f"most once")
+    return out
+
+
 def encode_observation(obs: Observation, cameras: tuple[str, ...] = (), width: int = 224,
                        height: int = 224, scene: bool = False,
                        touch: tuple[str, ...] = ()) -> dict[str, Any]:
