@@ -27,9 +27,9 @@ from analysis.paper import PAPER_ROWS, PHYSICAL_MEANS
 from analysis.tables import format_methods_table, format_oracle_table, run_label
 from harness.commandline.compose import compose
 from harness.commandline.publish import publish
+from harness.pipeline.lookup import load_run
 from harness.pipeline.phases import run
 from harness.pipeline.plan import plan_run
-from harness.runtime.records.journal import Journal
 
 BASELINES = ("method=act", "method=act method.tactile=true", "method=tactile_vla",
              "method=ppo_option", "method=sac_residual")
@@ -71,17 +71,6 @@ def methods_page(summaries: list[dict], notes: str = "", overrides: str = ""
     return f"Methods on {suite}", table, text
 
 
-def _records(folder: Path) -> dict[str, list]:
-    journal = Journal(folder / "journal.jsonl")
-    try:
-        by_task: dict[str, list] = {}
-        for r in journal.where(lambda r: True):
-            by_task.setdefault(r.task, []).append(r)
-        return by_task
-    finally:
-        journal.close()
-
-
 def paired_table(runs: list[tuple[dict, Path]]) -> str:
     """Each run against the reference and against ViTaR (its default run), episode by
     episode on the same starts, pooled over the tasks: the difference in success rate
@@ -93,7 +82,8 @@ def paired_table(runs: list[tuple[dict, Path]]) -> str:
     anchors = [a for a in anchors if a is not None]
     if not anchors:
         return ""
-    records = {name: _records(folder) for name, folder in by_label.items()}
+    records = {name: load_run(str(folder), str(folder.parent)).records
+               for name, folder in by_label.items()}
     rows = ["| method | " + " | ".join(f"it - {a}" if a.startswith("reference") else
                                        f"{a} - it" for a in anchors) + " |",
             "|---" * (len(anchors) + 1) + "|"]
