@@ -214,7 +214,7 @@ def test_a_served_frozen_act_runs_the_in_process_episodes(sim, act_dir, protocol
     config = {"model": "runs:/local", "resolved": act_base(act_dir).policy_settings.resolved}
     service = BaseService("pybullet", 20.0, "nominal", base="policy", base_config=config)
     if protocol == "http":
-        from tests.test_remote_server import Served
+        from tests.served_base import Served
 
         served = Served(service)
         client = RemoteBase(url=f"http://127.0.0.1:{served.port}", scene=True, touch=["m"])

@@ -4,8 +4,6 @@ a request over its time limit gets 504; sessions are served at the same time."""
 
 from __future__ import annotations
 
-import asyncio
-import http.client
 import json
 import threading
 import time
@@ -14,60 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harness.bases.remote.server import MAX_REQUEST, BaseService, make_app
-
-
-class Served:
-    """An app on a free loopback port, in a thread of this process."""
-
-    def __init__(self, service, request_timeout_s: float = 30.0) -> None:
-        from aiohttp import web
-
-        self.ready = threading.Event()
-
-        async def main() -> None:
-            self.runner = web.AppRunner(make_app(service, request_timeout_s), access_log=None)
-            await self.runner.setup()
-            site = web.TCPSite(self.runner, "127.0.0.1", 0)
-            await site.start()
-            self.port = self.runner.addresses[0][1]
-            self.stop = asyncio.Event()
-            self.ready.set()
-            await self.stop.wait()
-            await self.runner.cleanup()
-
-        def run() -> None:
-            self.loop = asyncio.new_event_loop()
-            try:
-                self.loop.run_until_complete(main())
-            finally:
-                self.loop.close()  # else its ResourceWarning lands in a later test
-
-        self.thread = threading.Thread(target=run, daemon=True)
-        self.thread.start()
-        assert self.ready.wait(10)
-
-    def request(self, method: str, path: str, body: bytes | None = None,
-                headers: dict | None = None) -> tuple[int, dict | None]:
-        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=20)
-        try:
-            conn.request(method, path, body=body, headers=headers or {})
-            resp = conn.getresponse()
-            data = resp.read()
-        finally:
-            conn.close()
-        try:
-            return resp.status, json.loads(data)
-        except ValueError:
-            return resp.status, None
-
-    def post(self, path: str, payload) -> tuple[int, dict | None]:
-        return self.request("POST", path, json.dumps(payload).encode(),
-                            {"Content-Type": "application/json"})
-
-    def close(self) -> None:
-        self.loop.call_soon_threadsafe(self.stop.set)
-        self.thread.join(10)
+from harness.bases.remote.server import MAX_REQUEST, BaseService
+from tests.served_base import Served
 
 
 @pytest.fixture(scope="module")
