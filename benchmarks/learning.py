@@ -5,6 +5,13 @@ prints the figures:
     python -m benchmarks.learning                              # act and tactile_vla, lift_can
     python -m benchmarks.learning --methods act --tasks lift_can insert_tube --episodes 30
     python -m benchmarks.learning --publish docs/results/learning.md
+    python -m benchmarks.learning --curve 500 1000 3000 --methods act --tasks ...   # steps
+
+With --curve, each method is trained at each listed number of gradient steps (the same
+seed: a shorter run is the longer one's prefix, there is no schedule) and every trained
+policy is scored on the same held-out training seeds: the learning curve that sets a
+method's `steps`, never read from the evaluation cohort. `--trained STEPS=DIR` reuses a
+finished run's models (its train/ folder) for one point of the curve instead of training.
 
 Per method and task: the training loss's first and last point, and the success of the
 trained policy and of the initialisation (`untrained`: the method's settings with no
@@ -55,6 +62,30 @@ def success(method: str, config: dict[str, Any], task: str, sim: str, episodes: 
     return float(np.mean([r.success for r in executors.run("processes", spec, jobs, workers)]))
 
 
+def curve(args, where: Path) -> str:
+    """Success per task against gradient steps, every method on the same held-out starts."""
+    reuse = dict(item.split("=", 1) for item in args.trained)
+    rows = ["| method | steps | " + " | ".join(args.tasks) + " | pooled | training s |",
+            "|---|---|" + "---|" * (len(args.tasks) + 2)]
+    for method in args.methods:
+        settings = dict(kv.split("=", 1) for kv in args.settings)
+        settings = {k: json.loads(v) for k, v in settings.items()}
+        for steps in args.curve:
+            if f"{method}:{steps}" in reuse:
+                config, seconds = {**settings, "steps": steps,
+                                   "model_dir": reuse[f"{method}:{steps}"]}, float("nan")
+            else:
+                config, _, seconds = learn(method, {**settings, "steps": steps},
+                                           tuple(args.tasks), args.sim, where, args.workers)
+            rates = [success(method, config, t, args.sim, args.episodes, args.workers)
+                     for t in args.tasks]
+            label = method + "".join(f" {k}={v}" for k, v in settings.items())
+            rows.append(f"| {label} | {steps} | " + " | ".join(f"{r:.2f}" for r in rates)
+                        + f" | {np.mean(rates):.3f} | {seconds:.0f} |")
+            print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--methods", nargs="+", default=["act", "tactile_vla"])
@@ -64,8 +95,24 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=executors.default_workers())
     ap.add_argument("--cache", default=None, help="a folder kept between calls (demos)")
     ap.add_argument("--publish", default=None)
+    ap.add_argument("--curve", nargs="+", type=int, default=None,
+                    help="gradient steps: the learning curve of each method's `steps`")
+    ap.add_argument("--settings", nargs="*", default=[],
+                    help="method settings for the curve, KEY=JSON (tactile=true)")
+    ap.add_argument("--trained", nargs="*", default=[],
+                    help="METHOD:STEPS=DIR: a finished run's models for one point")
     args = ap.parse_args()
     where = Path(args.cache or tempfile.mkdtemp(prefix="learning_"))
+    if args.curve:
+        table = curve(args, where)
+        print(table)
+        if args.publish:
+            notes = (f"{args.sim}, {args.episodes} episodes per task on training seeds "
+                     f"train_seed(0, {HELD_OUT}...) that no training uses, the same for every "
+                     "row. Training s covers all the listed tasks (nan: a finished run's "
+                     "models, reused).")
+            print(f"published: {publish(args.publish, 'Learning curve', table, notes)}")
+        return
     rows = ["| method | task | loss first -> last | untrained | trained | training s |",
             "|---|---|---|---|---|---|"]
     for method in args.methods:
