@@ -58,8 +58,8 @@ def test_a_bad_value_exits_2_from_the_command_line_itself(tmp_path):
 
 def test_unknown_command_lists_commands(tmp_path):
     res = harness("fly", cwd=tmp_path)
-    assert res.returncode == 2 and "unknown command 'fly'; valid: ablations, compare, config, " \
-        "export-demos, gallery, list, merge, multiscale, nightly, parity, report, run, " \
+    assert res.returncode == 2 and "unknown command 'fly'; valid: ablations, benchmark, " \
+        "compare, config, export-demos, gallery, list, merge, multiscale, nightly, parity, report, run, " \
         "serve-base, stability, sync, tactile, trials, ui" in res.stderr
 
 
@@ -282,6 +282,7 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
         paired["reference_successes"] / 3)
     # with no plain reference run in the store, the report's reference row is the cohort
     res = harness("report", f"stores=[{out}]", f"output={tmp_path / 'report0'}", "log=false",
+                  "allow_mixed=true",
                   cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     import pandas as pd
@@ -297,7 +298,8 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
 
     # the paper's tables from this store: the reference and full ViTaR rows, port (paper)
     report = tmp_path / "report"
-    res = harness("report", f"stores=[{out}]", f"output={report}", cwd=tmp_path)
+    res = harness("report", f"stores=[{out}]", f"output={report}", "allow_mixed=true",
+                  cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     text = (report / "report.md").read_text()
     assert text.startswith("# The paper's tables on this port (univtac, pybullet)")
@@ -332,7 +334,8 @@ def test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identical(tmp_p
     assert metrics["oracle/exact"] == 1.0 and metrics["oracle/regret"] == 0.0
     assert 1 <= metrics["vitar/states"] <= 2
     assert metrics["oracle/success"] >= metrics["fixed_1.0/success"]
-    res = harness("report", f"stores=[{out}]", f"output={report}", "log=false", cwd=tmp_path)
+    res = harness("report", f"stores=[{out}]", f"output={report}", "log=false",
+                  "allow_mixed=true", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     table = pd.read_csv(report / "stability.csv").set_index(["row", "column"])
     assert table.loc[("UniVTAC", "SD(dq)"), "port"] == 0.0

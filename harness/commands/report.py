@@ -44,6 +44,7 @@ class ReportConfig(CommandSettings):
     protocol: str = "full"
     output: str = "docs/results/report"
     log: bool = True  # log the report folder to MLflow (the first store)
+    allow_mixed: bool = False  # join runs of several commits, or of a dirty tree
 
     def validate(self) -> None:
         from harness.kernel.catalog import SIMS
@@ -95,6 +96,21 @@ def _json(run, uri: str, name: str, where: Path) -> dict:
                                where / run.info.run_id).read_text())
 
 
+def check_commits(commits: dict[str, str], allow_mixed: bool) -> None:
+    """UsageError unless every run (name: its commit) comes from one clean commit: a table
+    joins runs only when one commit made them all (or allow_mixed says so)."""
+    distinct = sorted(set(commits.values()))
+    dirty = [c for c in distinct if c.endswith("-dirty") or c in ("unknown", "")]
+    if allow_mixed or (len(distinct) == 1 and not dirty):
+        return
+    names = {c: sorted(n for n, k in commits.items() if k == c) for c in distinct}
+    listing = "; ".join(f"{c or 'unknown'}: {', '.join(names[c])}" for c in distinct)
+    why = "several commits" if len(distinct) > 1 else "a dirty tree"
+    raise UsageError(f"the newest runs come from {why} ({listing}): a report's tables must "
+                     f"come from one clean commit. Re-run them at one commit (harness "
+                     f"benchmark), or pass allow_mixed=true: each run's commit is then listed")
+
+
 def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]:
     """(method, variant): (summary, run id, store URI) of the newest finished run; a plain
     run beats a matched cohort, then the newest."""
@@ -104,7 +120,9 @@ def find_runs(cfg: ReportConfig) -> dict[tuple[str, str], tuple[dict, str, str]]
                                 r.info.start_time),
                      method_runs)
     with tempfile.TemporaryDirectory() as tmp:
-        return {k: (_json(run, uri, "summary.json", Path(tmp)), run.info.run_id, uri)
+        return {k: ({**_json(run, uri, "summary.json", Path(tmp)),
+                     "commit": run.data.tags.get("git_commit", "unknown")},
+                    run.info.run_id, uri)
                 for k, (run, uri) in newest.items()}
 
 
@@ -167,6 +185,11 @@ def write_report(cfg: ReportConfig, tables: list[Table], sources: dict[str, dict
         (out / f"{t.key}.tex").write_text(f"% {t.title}. {stamp}.\n" + t.shown.to_latex())
     for title, path in figures:
         parts += [f"## {title}", "", f"![{title}]({path.name})", ""]
+    runs = [s for s in sources.values() if "run_id" in s]
+    if runs:  # every row's run and the commit that made it
+        parts += ["## Runs", "", "| row | run | commit |", "|---|---|---|",
+                  *(f"| {k} | {s['run_name']} | {s['commit']} |" for k, s in
+                    sorted(sources.items()) if "run_id" in s), ""]
     (out / "sources.json").write_text(json.dumps(
         {"command": command_line(), "commit": commit, "stores": cfg.stores,
          "suite": cfg.suite, "sim": cfg.sim, "protocol": cfg.protocol, "runs": sources},
@@ -180,8 +203,11 @@ def run_report(cfg: ReportConfig, echo=print) -> Path:
     if not found:
         raise UsageError(f"no finished {cfg.protocol}-protocol run of suite {cfg.suite!r} on "
                          f"{cfg.sim} in the stores {cfg.stores}")
+    check_commits({s.get("run_name", rid): s["commit"] for s, rid, _ in found.values()},
+                  cfg.allow_mixed)
     runs = {k: s for k, (s, _, _) in found.items()}
-    sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri}
+    sources = {f"{m}/{v}": {"run_name": s.get("run_name"), "run_id": rid, "store": uri,
+                            "commit": s["commit"]}
                for (m, v), (s, rid, uri) in found.items()}
     stability = find_protocols(cfg, "stability")
     multiscale = find_protocols(cfg, "multiscale").get(cfg.suite)

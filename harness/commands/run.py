@@ -14,7 +14,7 @@ from harness.pipeline.plan import ConfigError
 # What a resumed run may be given anew: how it runs and where it reports, not what it runs.
 RESUME_MAY_CHANGE = {"resume", "output_dir", "executor", "executor.workers", "executor.retries",
                      "executor.address", "executor.job_timeout_s", "progress_bar",
-                     "tracking.uri", "publish"}
+                     "tracking.uri", "publish", "portable"}  # portable: checked, see phases
 
 
 def run_command(overrides: list[str]) -> int:

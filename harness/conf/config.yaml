@@ -15,13 +15,16 @@ defaults:
 
 tasks: null         # null: the suite's tasks; or a subset, e.g. tasks=[lift_can]
 episodes: null      # null: the protocol's count per task
-seed: 0             # run seed: the method's training seed and the evaluation cohort
+seed: 0             # run seed: the evaluation cohort (and the training seed, by default)
+train_seed: null    # null: the run seed; else the seed a method trains under, same starts
 variant: default    # ablation / configuration label, logged as the `variant` tag
 output_dir: runs    # journals, summaries and (by default) the SQLite MLflow store
 run_name: null      # null: {suite}__{method}__{variant}__{sim}__{seed}__{time}
 resume: null        # a run name or folder under output_dir to continue
 shard: null         # i/n: only every n-th episode of the run, from the i-th (harness merge)
 progress_bar: true
+portable: "off"     # pin numpy/torch/BLAS/numba kernels to x86-64-v3 or x86-64-v2 (numerics.py)
+benchmark: null     # the `harness benchmark` id this run belongs to (its MLflow tag)
 publish: null       # a Markdown file to write the run's tables to, stamped (docs/results/...)
 videos: 2           # per task, MP4s of the first N successes and N failures (0: none)
 

@@ -18,6 +18,13 @@ from harness.runtime.records.progress import job_label, tracked
 from harness.runtime.records.tracking import Tracker, git_commit
 
 
+def training_seed(cfg: dict) -> int:
+    """The seed a method trains under: `train_seed`, or the run seed when it is null. The
+    evaluation cohort is the run seed's either way, so runs of one run seed and several
+    training seeds are evaluated on the same starts."""
+    return int(cfg["seed"] if cfg.get("train_seed") is None else cfg["train_seed"])
+
+
 def registered_model_name(method: str, variant: str, task: str) -> str:
     """The Model Registry's name of a learned method's model for one task,
     `method.variant.task` (act.default.lift_can): what `base=policy` addresses with
@@ -63,7 +70,7 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         session = plan.session(rollouts)
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
-            rollout=plan.worker.rollout, tasks=plan.tasks, seed=int(cfg["seed"]),
+            rollout=plan.worker.rollout, tasks=plan.tasks, seed=training_seed(cfg),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
             run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo),
             workers=session.workers,

@@ -27,13 +27,17 @@ from analysis.stats import matched_start, summarise
 from harness.commandline.publish import publish
 from harness.kernel.catalog import METHODS
 from harness.pipeline.matched import log_matched_reference, matched_reference
-from harness.pipeline.method_training import train_method
+from harness.pipeline.method_training import train_method, training_seed
 from harness.pipeline.plan import ConfigError, Plan, name_variant, plan_run, prepare_base
 from harness.pipeline.state import RunState, default_run_name, resolve_resume
 from harness.pipeline.summary import build_summary, parent_metrics, run_doc, run_tables
 from harness.pipeline.videos import record_videos
 from harness.runtime.records.journal import Journal
-from harness.runtime.records.numerics import numerics_fingerprint, numerics_id
+from harness.runtime.records.numerics import (
+    numerics_fingerprint,
+    numerics_id,
+    portable_mismatch,
+)
 from harness.runtime.records.outbox import OUTBOX, pending
 from harness.runtime.records.progress import Progress, say
 from harness.runtime.records.tracking import Tracker, resolve_tracking_uri
@@ -77,6 +81,9 @@ class Run:
             name_variant(cfg)
             name = cfg.get("run_name") or default_run_name(cfg, self.plan.shard)
             self.run_dir = self.output_dir / name
+        mismatch = portable_mismatch(cfg.get("portable") or "off")
+        if mismatch:
+            raise ConfigError(mismatch)
         self.tracker = Tracker(resolve_tracking_uri(cfg["tracking"].get("uri"), self.output_dir),
                                self.output_dir, self.run_dir / OUTBOX)
         # a learned base's models are found before anything is written: a bad base.model
@@ -241,8 +248,11 @@ def run_tags(cfg: dict[str, Any], plan: Plan) -> dict[str, str]:
     """The tags of a run's MLflow runs: what it ran, where, under which protocol."""
     tags = {"suite": plan.suite.name, "method": cfg["method"]["name"],
             "sim": cfg["sim"]["name"], "base": plan.worker.base, "variant": str(cfg["variant"]),
-            "seed": str(cfg["seed"]), "protocol": cfg["protocol"]["name"],
+            "seed": str(cfg["seed"]), "train_seed": str(training_seed(cfg)),
+            "protocol": cfg["protocol"]["name"],
             "realism": plan.worker.realism.get("name", "nominal")}
+    if cfg.get("benchmark"):  # the `harness benchmark` this run belongs to
+        tags["benchmark"] = str(cfg["benchmark"])
     if plan.shard:
         tags["shard"] = f"{plan.shard[0]}/{plan.shard[1]}"
     if plan.worker.base_config.get("model"):  # a learned base: which models

@@ -7,10 +7,12 @@ from typing import Any
 
 from analysis.stats import summarise
 from analysis.tables import format_matched_table, format_oracle_table, format_run_table
+from harness.pipeline.method_training import training_seed
 from harness.pipeline.plan import Plan
 from harness.pipeline.state import RunState
 from harness.runtime.records.journal import Journal
 from harness.runtime.records.numerics import numerics_fingerprint
+from harness.runtime.records.tracking import git_commit
 
 
 def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> dict:
@@ -21,6 +23,9 @@ def summary_of(plan: Plan, cfg: dict, run_name: str, tasks: dict[str, dict]) -> 
         "run_name": run_name,
         "suite": plan.suite.name, "method": cfg["method"]["name"], "sim": cfg["sim"]["name"],
         "variant": cfg["variant"], "seed": cfg["seed"], "protocol": cfg["protocol"]["name"],
+        # the seed the method trained under (the run seed unless train_seed says otherwise)
+        "train_seed": training_seed(cfg),
+        "commit": git_commit(),  # what made it: a report refuses to join runs of several
         # the frozen base, and for a learned one the models it stood on (per task: its run)
         "base": plan.worker.base,
         **({"base_model": plan.worker.base_config["model"],

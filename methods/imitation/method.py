@@ -73,7 +73,8 @@ class ImitationMethod(Method):
         paths = {task: collect_demos(ctx, task, self.cfg.demos) for task in ctx.tasks}
         collection = time.perf_counter() - t0
         t0 = time.perf_counter()
-        jobs = [TrainJob(self.kind, self.cfg.to_dict(), t, str(paths[t])) for t in ctx.tasks]
+        config = {**self.cfg.to_dict(), "seed": ctx.model_seed(self.cfg.seed)}
+        jobs = [TrainJob(self.kind, config, t, str(paths[t])) for t in ctx.tasks]
         for result in ctx.run(jobs):
             task = result["task"]
             path = ctx.work_dir / f"{task}.pt"

@@ -147,7 +147,8 @@ class RLBaseline(Method):
         residuals, names = task_dictionary(vitar, runs, bounds, ctx.seed)
         episode_steps = float(np.mean([len(r["chunks"]) for r in runs]))
         rule = budget_rule(vitar, len(residuals), rollout.chunk_size, episode_steps)
-        return RLTrainJob(method=self.name, config=self.config, task=task,
+        config = {**self.config, "seed": ctx.model_seed(self.cfg.seed)}
+        return RLTrainJob(method=self.name, config=config, task=task,
                           residuals=residuals.tolist(), names=names,
                           limit=residual_limit(vitar, bounds).tolist(),
                           bounds=bounds.tolist(),

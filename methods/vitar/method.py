@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import time
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -155,7 +156,9 @@ class ViTaR(Method):
     def _train_task(self, task: str, ctx: TrainContext, train: list, held: list,
                     residuals: np.ndarray, names: list[str], bounds: np.ndarray
                     ) -> dict[str, Any]:
-        policy, egm_curve, ram = fit_policy(train, residuals, names, bounds, self.cfg)
+        cfg = replace(self.cfg, train=replace(self.cfg.train,
+                                              seed=ctx.model_seed(self.cfg.train.seed)))
+        policy, egm_curve, ram = fit_policy(train, residuals, names, bounds, cfg)
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
         ctx.register_model(f"models/{path.name}", task)

@@ -110,7 +110,7 @@ class TrainContext:
     control_hz: float
     rollout: dict[str, Any]
     tasks: tuple[str, ...]
-    seed: int
+    seed: int  # the training seed: the training starts and (model_seed) the initialisation
     work_dir: Path  # this run's: trained models
     cache_dir: Path  # shared across runs: reusable datasets (branch groups)
     run: JobRunner
@@ -126,6 +126,12 @@ class TrainContext:
     # a logged model (its artifact path in the run, the task it is for): a version of the
     # run's registered model for that task in the MLflow Model Registry
     register_model: Callable[[str, str], None] = lambda artifact_path, task: None
+
+    def model_seed(self, own: int) -> int:
+        """The seed of a model's initialisation and batches: the method's own `seed` setting
+        offset by the training seed, so that each training seed also starts its models
+        apart (training seed 0 keeps the setting's own)."""
+        return int(own) + int(self.seed)
 
     def identity(self) -> dict[str, Any]:
         """What makes rollouts of this context reproducible: dataset cache keys use it."""

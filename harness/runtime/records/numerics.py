@@ -4,13 +4,23 @@ numpy, torch and OpenBLAS pick their kernels by CPU feature (AVX-512 or not, the
 type), and contact-rich physics turns a last-bit difference into another episode. Two runs
 can be identical episode for episode only if these agree; `harness compare` says so when
 they do not, and its verdicts (statistical) are what to read then.
+
+Portable mode pins that choice instead of recording it: HARNESS_PORTABLE=<level> (the
+`harness` command sets it from `portable=<level>`; `harness benchmark` by default) makes
+numpy, torch (ATen and MKL, oneDNN), OpenBLAS and numba use the kernels of one x86-64
+level whatever the machine has beyond it, in the process and in every worker it starts
+(they inherit the environment). `harness/__init__.py` applies it before numpy is
+imported: a process that imported numpy first cannot be pinned, and the fingerprint says
+so (`portable`: "failed").
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
+import sys
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
@@ -18,6 +28,80 @@ from pathlib import Path
 # Libraries whose versions change numerics; their versions are read without importing them.
 LIBRARIES = ("numpy", "scipy", "torch", "opencv-python", "pybullet", "mujoco", "sapien",
              "numba")
+
+
+_AVX512 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL "
+           "AVX512_ICL AVX512_SPR")
+# level: the environment that pins every library to it. x86-64-v3 is AVX2 + FMA (every
+# x86-64 machine of the last decade); x86-64-v2 is SSE4.2, for machines without AVX2 (and
+# to show the pinning on a machine that has no AVX-512 to turn off).
+PORTABLE_LEVELS: dict[str, dict[str, str]] = {
+    "x86-64-v3": {"NPY_DISABLE_CPU_FEATURES": _AVX512, "ATEN_CPU_CAPABILITY": "avx2",
+                  "MKL_CBWR": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+                  "ONEDNN_MAX_CPU_ISA": "AVX2", "OPENBLAS_CORETYPE": "Haswell",
+                  "NUMBA_CPU_NAME": "haswell"},
+    "x86-64-v2": {"NPY_DISABLE_CPU_FEATURES": "AVX F16C FMA3 AVX2 " + _AVX512,
+                  "ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "SSE4_2",
+                  "MKL_ENABLE_INSTRUCTIONS": "SSE4_2", "ONEDNN_MAX_CPU_ISA": "SSE41",
+                  "OPENBLAS_CORETYPE": "Nehalem", "NUMBA_CPU_NAME": "nehalem"},
+}
+PORTABLE_VARIABLE = "HARNESS_PORTABLE"
+
+
+def portable_environment(level: str) -> dict[str, str]:
+    """The environment variables of portable mode at `level` (HARNESS_PORTABLE included)."""
+    if level not in PORTABLE_LEVELS:
+        raise ValueError(f"portable level {level!r} is not one of: "
+                         f"{', '.join(PORTABLE_LEVELS)} (or off)")
+    return {PORTABLE_VARIABLE: level, **PORTABLE_LEVELS[level]}
+
+
+def apply_portable(environ=os.environ, argv: list[str] | None = None) -> str | None:
+    """Pin this process (and what it starts) if HARNESS_PORTABLE, or a `portable=<level>`
+    argument of the harness command, asks for it; the level, or None. Called by
+    harness/__init__.py, before anything imports numpy."""
+    level = environ.get(PORTABLE_VARIABLE)
+    for arg in argv if argv is not None else sys.argv[1:]:
+        if arg.startswith("portable="):
+            level = arg.partition("=")[2]
+    if not level or level == "off":
+        environ.pop(PORTABLE_VARIABLE, None)
+        return None
+    if level not in PORTABLE_LEVELS:
+        return None  # the command's own validation names the bad level
+    environ.update(portable_environment(level))
+    return level
+
+
+def _portable_state() -> str:
+    """The pinned level, "off", or "failed": numpy or torch still use a feature above it
+    (they were imported before the pins)."""
+    level = os.environ.get(PORTABLE_VARIABLE)
+    if not level:
+        return "off"
+    import numpy as np
+    import torch
+
+    features = np.core._multiarray_umath.__cpu_features__
+    pins = PORTABLE_LEVELS.get(level, {})
+    leaked = [f for f in pins.get("NPY_DISABLE_CPU_FEATURES", "").split() if features.get(f)]
+    torch_level = torch.backends.cpu.get_cpu_capability().lower()
+    if leaked or torch_level != pins.get("ATEN_CPU_CAPABILITY", torch_level):
+        return "failed"
+    return level
+
+
+def portable_mismatch(wanted: str) -> str | None:
+    """Why this process may not run a run configured `portable=wanted` (a run resumed
+    without its pins, or pinned too late, would mix numerics), or None."""
+    state = _portable_state()
+    if state != wanted:
+        return (
+            f"the run is portable={wanted} but this process is {state}"
+            + (" (numpy or torch was imported before harness: start it with the "
+               f"environment variable {PORTABLE_VARIABLE}={wanted})" if state == "failed"
+               else f": run it with portable={wanted}"))
+    return None
 
 
 def _version(dist: str) -> str:
@@ -56,7 +140,8 @@ def _fingerprint() -> tuple[tuple[str, str], ...]:
                   for i in threadpool_info() if i.get("user_api") == "blas")
     out = {"cpu": _cpu_model(), "machine": platform.machine(),
            "numpy_simd": " ".join(simd), "torch_cpu": torch.backends.cpu.get_cpu_capability(),
-           "blas": "; ".join(blas) or "none"}
+           "blas": "; ".join(blas) or "none", "portable": _portable_state(),
+           "numba_cpu": os.environ.get("NUMBA_CPU_NAME", "host")}
     out.update({f"version/{d}": _version(d) for d in LIBRARIES})
     return tuple(out.items())
 

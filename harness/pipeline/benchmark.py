@@ -1,0 +1,212 @@
+"""A benchmark: many runs at one commit, resumable, each its own `harness run`.
+
+Its folder (<output_dir>/benchmarks/<name>/) holds benchmark.json (the commit it was
+started at, its cells and what became of each) and logs/ (each run's output). A cell is one
+run: an entry of conf/benchmark.yaml in one simulator under one training seed, evaluated on
+the run seed's starts. The run's name is fixed by the cell, so a benchmark that is started
+again finds its runs: a finished one is kept as it is, an unfinished one is resumed (its
+journal keeps every episode it had finished), a missing one is started.
+
+Each run is a child process: a killed benchmark takes its running child with it (the
+child's parent-death signal), and a run's numerics are its own process's, pinned in
+portable mode (harness.runtime.records.numerics) before numpy is imported.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from datetime import datetime, timezone
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from harness.pipeline.plan import ConfigError
+from harness.runtime.records.numerics import PORTABLE_VARIABLE
+
+STATE = "benchmark.json"
+
+
+def benchmark_plan() -> dict[str, Any]:
+    """conf/benchmark.yaml: the entries and the named tables."""
+    return yaml.safe_load(resources.files("harness").joinpath("conf/benchmark.yaml")
+                          .read_text())
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of the benchmark."""
+
+    suite: str
+    sim: str
+    entry: str
+    method: str
+    train_seed: int
+    overrides: tuple[str, ...] = ()
+
+    def run_name(self, benchmark: str) -> str:
+        return f"{benchmark}__{self.sim}__{self.entry}__t{self.train_seed}"
+
+    @property
+    def key(self) -> str:
+        return f"{self.suite}/{self.sim}/{self.entry}/t{self.train_seed}"
+
+
+def plan_cells(suite: str, sims: list[str], seeds_of: dict[str, int],
+               seeds: list[int] | None, entries: dict[str, dict[str, Any]]) -> list[Cell]:
+    """The cells in the order they run: the reference first (every learned run's matched
+    reference is then found, not re-run), then training seed by training seed, so that a
+    benchmark stopped halfway has every entry at its first seed."""
+    out = []
+    for sim in sims:
+        learned = []
+        for entry, count in seeds_of.items():
+            spec = entries[entry]
+            trains = spec["method"] not in ("reference", "expert")
+            wanted = (seeds if seeds is not None and trains else range(count if trains else 1))
+            for s in wanted:
+                cell = Cell(suite, sim, entry, spec["method"], int(s),
+                            tuple(spec.get("overrides", [])))
+                (learned if trains else out).append(cell)
+        out += sorted(learned, key=lambda c: (c.train_seed, list(seeds_of).index(c.entry)))
+    return out
+
+
+@dataclass
+class BenchmarkState:
+    """benchmark.json, rewritten atomically after every change."""
+
+    path: Path
+    name: str
+    commit: str
+    started: str
+    cells: dict[str, dict[str, Any]] = field(default_factory=dict)  # key: cell + outcome
+    history: list[dict[str, Any]] = field(default_factory=list)  # each session: commit, when
+
+    @staticmethod
+    def open(folder: Path, name: str, commit: str, allow_mixed: bool) -> "BenchmarkState":
+        path = folder / STATE
+        if path.exists():
+            data = json.loads(path.read_text())
+            if data["commit"] != commit and not allow_mixed:
+                raise ConfigError(
+                    f"benchmark {name!r} was started at commit {data['commit']}, this tree is "
+                    f"at {commit}: its runs must come from one commit. Finish it there (git "
+                    f"worktree add <dir> {data['commit'].removesuffix('-dirty')}), start "
+                    f"another with name=..., or join commits with allow_mixed=true")
+            state = BenchmarkState(path, name, data["commit"], data["started"],
+                                   data.get("cells", {}), data.get("history", []))
+        else:
+            if commit.endswith("-dirty") and not allow_mixed:
+                raise ConfigError(
+                    f"the tree has uncommitted changes (commit {commit}): a benchmark's runs "
+                    f"must be reproducible from a commit. Commit them, or run with "
+                    f"allow_mixed=true")
+            state = BenchmarkState(path, name, commit, _now())
+        state.history.append({"commit": commit, "at": _now()})
+        state.save()
+        return state
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        data = {k: v for k, v in asdict(self).items() if k != "path"}
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True))
+        tmp.replace(self.path)
+
+    def record(self, cell: Cell, run_name: str, **outcome: Any) -> None:
+        entry = self.cells.setdefault(cell.key, {"cell": asdict(cell), "run": run_name,
+                                                 "attempts": 0})
+        entry.update(outcome)
+        self.save()
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def run_status(run_dir: Path) -> str:
+    """"finished", "unfinished" (a run.json, not finished: resume it) or "missing"."""
+    state = run_dir / "run.json"
+    if not state.is_file():
+        return "missing"
+    finished = json.loads(state.read_text()).get("status") == "finished"
+    return "finished" if finished and (run_dir / "summary.json").is_file() else "unfinished"
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
+    """The child's parent-death signal: a killed benchmark does not leave its run going
+    (a second benchmark would otherwise resume a run that still writes)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def harness_run(overrides: list[str], log: Path, env: dict[str, str]) -> int:
+    """`harness run` in a child process, its output appended to `log`; its exit status."""
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with log.open("a") as out:
+        out.write(f"\n# {_now()}: harness run {' '.join(overrides)}\n")
+        out.flush()
+        proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *overrides],
+                                stdout=out, stderr=subprocess.STDOUT, env=env,
+                                preexec_fn=_die_with_parent if os.name == "posix" else None)
+        try:
+            return proc.wait()
+        except BaseException:
+            proc.terminate()
+            proc.wait(timeout=60)
+            raise
+
+
+def run_cells(state: BenchmarkState, cells: list[Cell], output_dir: Path, common: list[str],
+              env: dict[str, str], echo) -> list[dict[str, Any]]:
+    """Each cell's run, kept, resumed or started; the outcomes in cell order. `env` is the
+    runs' environment (HARNESS_PORTABLE in it: each run is made portable at that level)."""
+    portable = f"portable={env.get(PORTABLE_VARIABLE, 'off')}"
+    logs = state.path.parent / "logs"
+    outcomes = []
+    for i, cell in enumerate(cells, 1):
+        name = cell.run_name(state.name)
+        run_dir = output_dir / name
+        status = run_status(run_dir)
+        label = f"[{i}/{len(cells)}] {cell.key}"
+        if status == "finished":
+            echo(f"benchmark: {label}: finished earlier, kept ({run_dir})")
+            state.record(cell, name, status="finished")
+            outcomes.append(state.cells[cell.key])
+            continue
+        if status == "unfinished":
+            overrides = [f"resume={name}", f"output_dir={output_dir}", "progress_bar=false",
+                         portable]
+        else:
+            overrides = [f"suite={cell.suite}", f"sim={cell.sim}", f"method={cell.method}",
+                         *cell.overrides, f"train_seed={cell.train_seed}",
+                         f"run_name={name}", f"benchmark={state.name}",
+                         f"output_dir={output_dir}", "progress_bar=false", portable,
+                         *common]
+        echo(f"benchmark: {label}: {'resuming' if status == 'unfinished' else 'starting'} "
+             f"{name}")
+        attempts = state.cells.get(cell.key, {}).get("attempts", 0) + 1
+        state.record(cell, name, status="running", attempts=attempts)
+        t0 = time.perf_counter()
+        code = harness_run(overrides, logs / f"{name}.log", env)
+        seconds = time.perf_counter() - t0
+        done = code == 0 and run_status(run_dir) == "finished"
+        state.record(cell, name, status="finished" if done else "failed", exit_code=code,
+                     seconds=seconds + state.cells[cell.key].get("seconds", 0.0),
+                     log=str(logs / f"{name}.log"))
+        echo(f"benchmark: {label}: {'finished' if done else f'FAILED (exit {code})'} in "
+             f"{seconds:.0f} s")
+        outcomes.append(state.cells[cell.key])
+    return outcomes
