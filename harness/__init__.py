@@ -1,6 +1,6 @@
 """Benchmark harness for tactile residual adaptation (ViTaR) across simulators."""
 
-from harness.runtime.records.numerics import apply_portable
+from harness.portable import apply_portable
 
 __version__ = "0.1.0"
 
