@@ -297,14 +297,18 @@ def _collect_with(workers: int, wanted: int, tmp_path) -> tuple[list[int], list[
         batches.append(len(jobs))
         for j in reversed(jobs):  # results in any order
             s = j.spec
-            yield [SimpleNamespace(index=s.index * s.decisions + k)
-                   for k in range((5 * s.index + 3) % 4)]
+            yield {"groups": [SimpleNamespace(index=s.index * s.decisions + k)
+                              for k in range((5 * s.index + 3) % 4)],
+                   "sim_steps": 10, "restores": 2}
 
     ctx = TrainContext(sim="pybullet", engine={}, control_hz=20.0, rollout={},
                        tasks=("lift_can",), seed=0, work_dir=tmp_path, cache_dir=tmp_path,
                        run=run, workers=workers)
     seeds: list[int] = []
-    groups = method._collect("lift_can", ctx, np.zeros((2, 7)), 0, wanted, seeds)
+    spent = {"sim_steps": 0, "restores": 0}
+    groups = method._collect("lift_can", ctx, np.zeros((2, 7)), 0, wanted, seeds, spent)
+    # the cost counts every rollout run, those run ahead and unused too
+    assert spent == {"sim_steps": 10 * sum(batches), "restores": 2 * sum(batches)}
     return [g.index for g in groups], seeds, batches
 
 

@@ -128,6 +128,9 @@ class SimAdapter(EngineHooks):
         self.sensor = sensor
         self.step_count = 0
         self.tick_count = 0  # engine control periods (= step_count on the ideal robot)
+        # for the cost of training: control steps and restores over the simulator's life
+        self.steps_simulated = 0
+        self.restores_done = 0
         self.gripper_command = GRIPPER_MAX
         # An extra key of every seeded noise stream (proprioceptive, tactile image, marker):
         # () is the streams runs have always had; a repeated branch from a restored state
@@ -231,6 +234,7 @@ class SimAdapter(EngineHooks):
         piece = a[:6] / act.ticks_per_action
         self._pending.extend([(piece, float(a[6]))] * act.ticks_per_action)
         self.step_count += 1
+        self.steps_simulated += 1  # never restored: what training cost (jobs.simulated)
         for _ in range(act.ticks_per_action):
             delta, gripper = self._pending.pop(0)
             self._tick(delta, gripper)
@@ -394,6 +398,7 @@ class SimAdapter(EngineHooks):
         return Snapshot(self._engine_snapshot(), py)
 
     def restore(self, snapshot: Snapshot) -> None:
+        self.restores_done += 1
         self._engine_restore(snapshot.engine_state)
         self._invalidate()
         self.step_count = snapshot.python_state["step_count"]

@@ -8,6 +8,7 @@ import json
 import re
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from harness.kernel.catalog import METHODS
 from harness.pipeline.plan import Plan
@@ -55,9 +56,11 @@ def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar:
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
                  parent: str, tags: dict[str, str], echo
-                 ) -> tuple[Plan, dict[str, float], dict[str, dict]]:
+                 ) -> tuple[Plan, dict[str, float], dict[str, dict], dict[str, Any]]:
     """Train a learning method on training seeds before the protocol; the models it makes
-    go to every evaluation worker through its config. A resumed run reuses them."""
+    go to every evaluation worker through its config. A resumed run reuses them. Returns
+    the plan with them, each phase's wall time, the held-out diagnostics and the cost of
+    training (simulator steps, restores, demonstrations, gradient steps)."""
     done = run_dir / "train" / "report.json"
     if done.exists():
         report = json.loads(done.read_text())
@@ -93,6 +96,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         tracker.client.log_artifact(parent, str(done))
     config = {**plan.worker.method_config, **report["updates"]}
     timing = dict(report["report"].get("timing", {}))
+    cost = dict(report["report"].get("cost", {}))
     diagnostics = {t: r["held_out"] for t, r in report["report"].items()
                    if isinstance(r, dict) and "held_out" in r}
-    return replace(plan, worker=replace(plan.worker, method_config=config)), timing, diagnostics
+    return (replace(plan, worker=replace(plan.worker, method_config=config)), timing,
+            diagnostics, cost)

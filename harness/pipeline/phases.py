@@ -53,6 +53,7 @@ class Run:
         self.diagnostics: dict[str, dict] = {}  # a learned method's held-out figures
         self.summary: dict[str, Any] = {}
         self.learned = False  # a method that learned (its report has phase times)
+        self.cost: dict[str, Any] = {}  # what training cost (a learned method's report)
 
     def execute(self) -> Path:
         """Every phase, in order; the path of summary.json."""
@@ -111,7 +112,7 @@ class Run:
         evaluation worker through the plan."""
         if not METHODS.get(self.plan.worker.method).trains:
             return
-        self.plan, self.timing, self.diagnostics = train_method(
+        self.plan, self.timing, self.diagnostics, self.cost = train_method(
             self.plan, self.cfg, self.run_dir, self.output_dir, self.tracker, self.parent,
             self.tags, self.echo)
         self.learned = bool(self.timing)
@@ -165,6 +166,8 @@ class Run:
         state.save()
         self.timing["evaluation_s"] = state.data["evaluation_s"]
         self.summary["timing"] = self.timing
+        if self.cost:
+            self.summary["training_cost"] = self.cost
 
     def _log_finished_tasks(self, bar: Progress, since) -> None:
         """A child MLflow run for each task whose episodes are all journaled (once)."""

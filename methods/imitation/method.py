@@ -21,7 +21,13 @@ import numpy as np
 from harness.kernel.types import Observation
 from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.execution.jobs import Job, WorkerContext
-from harness.runtime.records.demos import DemoSpec, collect_demos, load_demos, observation_record
+from harness.runtime.records.demos import (
+    DemoSpec,
+    collect_demos,
+    demo_cost,
+    load_demos,
+    observation_record,
+)
 from methods.imitation.features import history, tokens
 from methods.imitation.settings import ACTConfig, ImitationConfig, TactileVLAConfig
 from methods.mlflow_models import save_mlflow_model
@@ -94,6 +100,13 @@ class ImitationMethod(Method):
                                  "last_loss": loss[-1] if loss else None}
         self.report["timing"] = {"collection_s": collection,
                                  "training_s": time.perf_counter() - t0}
+        costs = [demo_cost(paths[t]) for t in ctx.tasks]  # counted when they were recorded
+        self.report["cost"] = {
+            "sim_steps": None if any(c["sim_steps"] is None for c in costs)
+            else sum(c["sim_steps"] for c in costs),
+            "demos": sum(c["demos"] for c in costs),
+            "demo_steps": sum(c["demo_steps"] for c in costs),
+            "gradient_steps": self.cfg.steps * len(ctx.tasks)}
         ctx.log_metrics({f"time/{k}": v for k, v in self.report["timing"].items()}, None)
         return {"model_dir": str(ctx.work_dir)}
 

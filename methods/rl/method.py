@@ -33,7 +33,7 @@ from harness.runtime.episode.branches import load_groups
 from harness.runtime.episode.method_api import EpisodeInfo, Method, Privileged, TrainContext
 from harness.runtime.episode.protocol import train_seed
 from harness.runtime.episode.rollout import RolloutConfig
-from harness.runtime.execution.jobs import Job, WorkerContext
+from harness.runtime.execution.jobs import Job, SimCost, WorkerContext
 from methods.rl.env import DecisionEnv
 from methods.rl.interface import (
     DecisionSchedule,
@@ -82,11 +82,13 @@ class RLTrainJob(Job):
                           np.array(self.bounds), self.starts, ctx.rollout,
                           method.cfg.unsafe_penalty)
         model = method.build(env)
-        curves = train(model, env, self.budget, method.log_interval())
+        with SimCost(ctx.sim) as cost:
+            curves = train(model, env, self.budget, method.log_interval())
         buf = io.BytesIO()
         model.save(buf)
         return {"task": self.task, "model": buf.getvalue(), "curves": curves,
                 "sim_steps": env.sim_steps, "episodes": env.episodes,
+                "simulated": cost.as_dict(), "gradient_steps": method.gradient_steps(model),
                 "seconds": time.perf_counter() - t0}
 
 
@@ -105,6 +107,7 @@ class RLBaseline(Method):
         self._loaded: dict[str, tuple[BaseAlgorithm, Any, np.ndarray]] = {}
         self.report: dict[str, Any] = {}
         self.choices: Counter[str] = Counter()  # what deployment chose, for diagnostics
+        self._dictionary_steps: dict[str, int] = {}  # task: its base runs' control steps
 
     @classmethod
     def variant_of(cls, config: dict[str, Any]) -> str | None:
@@ -124,6 +127,10 @@ class RLBaseline(Method):
         """SB3's log_interval: PPO dumps (a curve point) after every update."""
         return 1
 
+    @abstractmethod
+    def gradient_steps(self, model: BaseAlgorithm) -> int:
+        """The optimiser steps the trained model took (for the cost of training)."""
+
     # ================================================================== learning
     def learn(self, ctx: TrainContext) -> dict[str, Any]:
         rollout = RolloutConfig(**ctx.rollout)
@@ -135,6 +142,11 @@ class RLBaseline(Method):
         for job in jobs:
             self.report[job.task] = self._keep(job, results[job.task], ctx)
         self.report["timing"] = {"training_s": time.perf_counter() - t0}
+        self.report["cost"] = {  # the dictionary's base runs, then the RL steps themselves
+            "sim_steps": sum(self._dictionary_steps.values())
+            + sum(r["simulated"]["sim_steps"] for r in results.values()),
+            "restores": sum(r["simulated"]["restores"] for r in results.values()),
+            "gradient_steps": sum(r["gradient_steps"] for r in results.values())}
         ctx.log_metrics({"time/training_s": self.report["timing"]["training_s"]}, None)
         return {"model_dir": str(ctx.work_dir)}
 
@@ -144,6 +156,7 @@ class RLBaseline(Method):
         dictionary's training seeds), as a job that trains the model on a worker."""
         vitar = self.cfg.vitar
         runs = base_runs(task, ctx, vitar.training_episodes)
+        self._dictionary_steps[task] = sum(r["sim_steps"] for r in runs)
         residuals, names = task_dictionary(vitar, runs, bounds, ctx.seed)
         episode_steps = float(np.mean([len(r["chunks"]) for r in runs]))
         rule = budget_rule(vitar, len(residuals), rollout.chunk_size, episode_steps)
@@ -242,6 +255,10 @@ class PPOOption(RLBaseline):
                 ) -> OptionActions:
         return OptionActions(residuals, names)
 
+    def gradient_steps(self, model: PPO) -> int:
+        """SB3 counts epochs in _n_updates; each epoch is a pass of minibatches."""
+        return int(model._n_updates) * -(-model.n_steps * model.n_envs // model.batch_size)
+
     def build(self, env: DecisionEnv) -> PPO:
         c = self.cfg
         return PPO("MlpPolicy", env, learning_rate=c.learning_rate, n_steps=c.n_steps,
@@ -267,6 +284,9 @@ class SACResidual(RLBaseline):
     def actions(self, residuals: np.ndarray, limit: np.ndarray, names: list[str]
                 ) -> ResidualActions:
         return ResidualActions(limit)
+
+    def gradient_steps(self, model: SAC) -> int:
+        return int(model._n_updates)  # SB3's SAC counts its gradient steps there
 
     def build(self, env: DecisionEnv) -> SAC:
         c = self.cfg

@@ -11,9 +11,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from harness.runtime.episode.branches import BranchGroup, GroupSpec, base_chunks, collect_groups
+from harness.runtime.episode.branches import GroupSpec, base_chunks, collect_groups
 from harness.runtime.episode.method_api import TrainContext
-from harness.runtime.execution.jobs import Job, WorkerContext
+from harness.runtime.execution.jobs import Job, SimCost, WorkerContext
 from methods.vitar.settings import ViTaRConfig
 
 COLLECTION = 4  # the version of the group collection, part of the cache key (3: one base run
@@ -31,8 +31,10 @@ class BaseChunksJob(Job):
     seed: int
 
     def run(self, ctx: WorkerContext) -> dict[str, Any]:
-        chunks = base_chunks(ctx.sim, ctx.task(self.task), ctx.base, self.seed, ctx.rollout)
-        return {"seed": self.seed, "chunks": chunks}
+        with SimCost(ctx.sim) as cost:
+            chunks = base_chunks(ctx.sim, ctx.task(self.task), ctx.base, self.seed,
+                                 ctx.rollout)
+        return {"seed": self.seed, "chunks": chunks, "sim_steps": cost.steps}
 
 
 @dataclass(frozen=True)
@@ -43,9 +45,13 @@ class BranchGroupJob(Job):
 
     spec: GroupSpec
 
-    def run(self, ctx: WorkerContext) -> list[BranchGroup]:
-        return collect_groups(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
-                              ctx.rollout)
+    def run(self, ctx: WorkerContext) -> dict[str, Any]:
+        """{"groups": this rollout's groups, "sim_steps", "restores"}: the rollout that
+        finds the decision points and every branch, counted at the simulator."""
+        with SimCost(ctx.sim) as cost:
+            groups = collect_groups(ctx.sim, ctx.task(self.spec.task), ctx.base, self.spec,
+                                    ctx.rollout)
+        return {"groups": groups, **cost.as_dict()}
 
 
 def groups_cache(task: str, ctx: TrainContext, cfg: ViTaRConfig, residuals: np.ndarray

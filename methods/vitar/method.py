@@ -35,7 +35,7 @@ from methods.vitar.jobs import BranchGroupJob, groups_cache
 from methods.vitar.policy import TaskPolicy, fit_policy
 from methods.vitar.settings import ViTaRConfig
 from methods.vitar.targets import BASE
-from methods.vitar.train import evidence, task_data
+from methods.vitar.train import GRADIENT_STEPS, evidence, task_data
 
 GROUP_SEED_OFFSET = 1000  # group seeds start here, apart from the dictionary's seeds
 HELD_OUT_ROLLOUTS = 500  # held-out groups' rollouts start here, apart from the training ones
@@ -66,6 +66,8 @@ class ViTaR(Method):
         self.model_dir = Path(model_dir) if model_dir else None
         self._policies: dict[str, TaskPolicy] = {}
         self.report: dict[str, Any] = {}
+        # what learn() cost: control steps simulated, restores, optimiser steps
+        self.cost = {"sim_steps": 0, "restores": 0, "gradient_steps": 0}
 
     @classmethod
     def variant_of(cls, config: dict[str, Any]) -> str | None:
@@ -87,6 +89,7 @@ class ViTaR(Method):
                                                 bounds)
             timing["training_s"] += time.perf_counter() - t0
         self.report["timing"] = timing
+        self.report["cost"] = self.cost
         ctx.log_metrics({f"time/{k}": v for k, v in timing.items()}, None)
         return {"model_dir": str(ctx.work_dir)}
 
@@ -94,6 +97,7 @@ class ViTaR(Method):
                     ) -> tuple[np.ndarray, list[str]]:
         runs = ([] if self.cfg.option_set == "random"
                 else base_runs(task, ctx, self.cfg.training_episodes))
+        self.cost["sim_steps"] += sum(r["sim_steps"] for r in runs)
         return task_dictionary(self.cfg, runs, bounds, ctx.seed)
 
     def _groups(self, task: str, ctx: TrainContext, residuals: np.ndarray, names: list[str]
@@ -106,17 +110,24 @@ class ViTaR(Method):
         if path.exists():  # the same groups exist: reuse them (and log which ones)
             groups, meta = load_groups(path)
             ctx.log_artifact(path, "branch_groups")
+            for k in ("sim_steps", "restores"):  # what the cached groups cost to make
+                self.cost[k] += meta.get(k, 0)
             return groups[:meta["train_groups"]], groups[meta["train_groups"]:]
         seeds: list[int] = []
-        train = self._collect(task, ctx, residuals, 0, b.groups, seeds)
-        held = self._collect(task, ctx, residuals, HELD_OUT_ROLLOUTS, b.held_out_groups, seeds)
+        spent = {"sim_steps": 0, "restores": 0}  # every rollout run, used or not
+        train = self._collect(task, ctx, residuals, 0, b.groups, seeds, spent)
+        held = self._collect(task, ctx, residuals, HELD_OUT_ROLLOUTS, b.held_out_groups, seeds,
+                             spent)
+        for k, v in spent.items():
+            self.cost[k] += v
         save_groups(train + held, path, {"key": json.loads(key), "names": names,
-                                         "train_groups": len(train), "seeds": seeds})
+                                         "train_groups": len(train), "seeds": seeds,
+                                         **spent})
         ctx.log_artifact(path, "branch_groups")
         return train, held
 
     def _collect(self, task: str, ctx: TrainContext, residuals: np.ndarray, first: int,
-                 wanted: int, seeds: list[int]) -> list:
+                 wanted: int, seeds: list[int], spent: dict[str, int]) -> list:
         """`wanted` groups from rollouts first, first + 1, ... in order (a rollout with
         fewer decision points than asked gives fewer groups: more rollouts follow, in
         rounds of as many as the groups still missing need).
@@ -144,8 +155,10 @@ class ViTaR(Method):
                 ahead = [r for r in range(nxt + n, nxt + n + idle) if r < end and r not in ran]
                 batch = missing + ahead
                 ran.update({r: [] for r in batch})
-                for gs in ctx.run([job(r) for r in batch]):
-                    for g in gs:
+                for result in ctx.run([job(r) for r in batch]):
+                    spent["sim_steps"] += result["sim_steps"]
+                    spent["restores"] += result["restores"]
+                    for g in result["groups"]:
                         ran[g.index // per].append(g)
             seeds += [seed_of(r) for r in range(nxt, nxt + n)]
             found += sorted((g for r in range(nxt, nxt + n) for g in ran[r]),
@@ -158,7 +171,9 @@ class ViTaR(Method):
                     ) -> dict[str, Any]:
         cfg = replace(self.cfg, train=replace(self.cfg.train,
                                               seed=ctx.model_seed(self.cfg.train.seed)))
+        steps_before = GRADIENT_STEPS[0]
         policy, egm_curve, ram = fit_policy(train, residuals, names, bounds, cfg)
+        self.cost["gradient_steps"] += GRADIENT_STEPS[0] - steps_before
         path = policy.save(ctx.work_dir / f"{task}.pt")
         ctx.log_artifact(path, "models")
         ctx.register_model(f"models/{path.name}", task)

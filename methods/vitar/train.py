@@ -56,9 +56,15 @@ def task_data(groups: list[BranchGroup], residuals: np.ndarray, bounds: np.ndarr
                     torch.tensor(candidate_vectors(residuals, bounds)), tg)
 
 
+# Gradient steps taken in this process (every batch is one optimiser step): the cost of
+# training, read by the method around fit_policy (ViTaR trains in the run's process).
+GRADIENT_STEPS = [0]
+
+
 def _batches(n: int, size: int, gen: torch.Generator):
     order = torch.randperm(n, generator=gen)
     for i in range(0, n, size):
+        GRADIENT_STEPS[0] += 1
         yield order[i:i + size]
 
 

@@ -35,6 +35,26 @@ class WorkerContext:
         return self.tasks[name]
 
 
+class SimCost:
+    """What a job simulated: control steps and state restores on the worker's simulator,
+    read around the job (`with SimCost(ctx.sim) as cost: ...; cost.steps`)."""
+
+    def __init__(self, sim: SimAdapter) -> None:
+        self.sim = sim
+        self.steps = self.restores = 0
+
+    def __enter__(self) -> "SimCost":
+        self._at = (self.sim.steps_simulated, self.sim.restores_done)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.steps = self.sim.steps_simulated - self._at[0]
+        self.restores = self.sim.restores_done - self._at[1]
+
+    def as_dict(self) -> dict[str, int]:
+        return {"sim_steps": self.steps, "restores": self.restores}
+
+
 class Job(ABC):
     """One unit of work; its result goes back to the process that submitted it."""
 

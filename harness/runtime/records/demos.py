@@ -43,7 +43,7 @@ from harness.runtime.episode.expert import ScriptedExpert
 from harness.runtime.episode.method_api import EpisodeInfo, Privileged, TrainContext
 from harness.runtime.episode.protocol import train_seed
 from harness.runtime.episode.rollout import observe, run_episode
-from harness.runtime.execution.jobs import Job, WorkerContext
+from harness.runtime.execution.jobs import Job, SimCost, WorkerContext
 
 DEMO_FORMAT = 2  # bump when what is recorded changes (part of the cache key; 2: the
 # object estimate is the task's perception model, harness.tasks.perception; next_obs)
@@ -116,26 +116,30 @@ class DemoJob(Job):
 
     spec: DemoSpec
 
-    def run(self, ctx: WorkerContext) -> dict[str, Any] | None:
+    def run(self, ctx: WorkerContext) -> dict[str, Any]:
+        """{"seed", "sim_steps", "demo": the recording, or None if the expert failed}."""
         if ctx.rollout.open_loop_steps != 1:
             raise ValueError("demonstrations record one action per decision; "
                              f"open_loop_steps={ctx.rollout.open_loop_steps}")
         rec = _RecordingExpert(self.spec)
-        episode = run_episode(ctx.sim, ctx.task(self.spec.task), rec, ctx.base,
-                              self.spec.seed, ctx.rollout)
+        with SimCost(ctx.sim) as cost:
+            episode = run_episode(ctx.sim, ctx.task(self.spec.task), rec, ctx.base,
+                                  self.spec.seed, ctx.rollout)
         if not episode.success:
-            return None
+            return {"seed": self.spec.seed, "sim_steps": cost.steps, "demo": None}
         # the last observation may have no action (the episode ended on its step)
         n = len(rec.actions)
         after = rec.steps[1:n] + [rec.final_observation()]
         obs = {k: np.stack([s[k] for s in rec.steps[:n]]) for k in rec.steps[0]}
         nxt = {k: np.stack([s[k] for s in after]) for k in rec.steps[0]}
-        return {"seed": self.spec.seed, "obs": obs, "next_obs": nxt,
-                "actions": np.stack(rec.actions)}
+        return {"seed": self.spec.seed, "sim_steps": cost.steps,
+                "demo": {"seed": self.spec.seed, "obs": obs, "next_obs": nxt,
+                         "actions": np.stack(rec.actions)}}
 
 
 def save_demos(path: Path, demos: list[dict[str, Any]], env_args: dict[str, Any],
-               config: dict[str, Any], seeds_tried: list[int]) -> Path:
+               config: dict[str, Any], seeds_tried: list[int], sim_steps: int | None = None
+               ) -> Path:
     import h5py
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -145,6 +149,8 @@ def save_demos(path: Path, demos: list[dict[str, Any]], env_args: dict[str, Any]
         data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args), sort_keys=True)
         data.attrs["config"] = json.dumps(config, sort_keys=True)
         data.attrs["seeds_tried"] = json.dumps(seeds_tried)
+        if sim_steps is not None:  # every attempt's control steps: what the data cost
+            data.attrs["sim_steps"] = int(sim_steps)
         total = 0
         for i, d in enumerate(demos):
             g = data.create_group(f"demo_{i}")
@@ -174,12 +180,25 @@ def load_demos(path: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     with h5py.File(path, "r") as f:
         data = f["data"]
         meta = {k: json.loads(data.attrs[k]) for k in ("env_args", "config", "seeds_tried")}
+        meta["sim_steps"] = int(data.attrs["sim_steps"]) if "sim_steps" in data.attrs else None
         meta["env_args"] = meta["env_args"]["env_kwargs"]  # the run's identity and task
         names = sorted(data.keys(), key=lambda k: int(k.split("_")[1]))
         demos = [{"seed": int(data[n].attrs["seed"]), "actions": data[n]["actions"][()],
                   **{part: {k: v[()] for k, v in data[n][part].items()}
                      for part in ("obs", "next_obs")}} for n in names]
     return demos, meta
+
+
+def demo_cost(path: Path) -> dict[str, int | None]:
+    """What a demonstrations file cost: the expert's control steps over every attempt
+    (None in files from before they were counted), the demonstrations and their steps."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        data = f["data"]
+        steps = int(data.attrs["sim_steps"]) if "sim_steps" in data.attrs else None
+        return {"sim_steps": steps, "demos": len(data.keys()),
+                "demo_steps": int(data.attrs["total"])}
 
 
 def robomimic_env_args(identity: dict[str, Any]) -> dict[str, Any]:
@@ -216,19 +235,21 @@ def collect_demos(ctx: TrainContext, task: str, count: int, image_size: int = 64
     if not path.exists():
         demos: list[dict[str, Any]] = []
         tried: list[int] = []
+        steps = 0
         nxt = 0
         while len(demos) < count and nxt < MAX_ATTEMPTS_FACTOR * count:
             n = min(count - len(demos), MAX_ATTEMPTS_FACTOR * count - nxt)
             seeds = [train_seed(ctx.seed, DEMO_SEED_OFFSET + i) for i in range(nxt, nxt + n)]
             jobs = [DemoJob(DemoSpec(task, s, image_size, tactile_z)) for s in seeds]
-            results = {r["seed"]: r for r in ctx.run(jobs) if r is not None}
-            demos += [results[s] for s in seeds if s in results]  # in seed order
+            results = {r["seed"]: r for r in ctx.run(jobs)}
+            demos += [results[s]["demo"] for s in seeds if results[s]["demo"] is not None]
+            steps += sum(r["sim_steps"] for r in results.values())  # failures included
             tried += seeds
             nxt += n
         if len(demos) < count:
             raise RuntimeError(f"the {task} expert succeeded on {len(demos)} of {len(tried)} "
                                f"training seeds; {count} demonstrations were asked for")
         save_demos(path, demos[:count], {**ctx.identity(), "task": task}, demo_config(probe),
-                   tried)
+                   tried, steps)
     ctx.log_dataset(path, f"demos_{task}", digest)
     return path
