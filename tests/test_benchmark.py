@@ -116,8 +116,13 @@ def test_harness_report_refuses_runs_of_several_commits(tmp_path):
 def test_bad_benchmark_settings_name_the_value(tmp_path):
     res = harness("benchmark", "methods=[vitar,nope]", cwd=tmp_path)
     assert res.returncode == 2 and "unknown benchmark entry ['nope']" in res.stderr
-    res = harness("benchmark", "table=univtac_pybullet", "methods=[vitar_no_m]", cwd=tmp_path)
-    assert res.returncode == 2 and "has no entry ['vitar_no_m']" in res.stderr
+    res = harness("benchmark", "table=univtac_pybullet", "methods=[vitar_over_act]",
+                  cwd=tmp_path)
+    assert res.returncode == 2 and "has no entry ['vitar_over_act']" in res.stderr
+    res = harness("benchmark", "pages=[speed,nope]", cwd=tmp_path)
+    assert res.returncode == 2 and "unknown page ['nope']; valid: all, speed" in res.stderr
+    res = harness("benchmark", "pages=[speed]", "table=univtac_pybullet", cwd=tmp_path)
+    assert res.returncode == 2 and "not both" in res.stderr
     res = harness("benchmark", "portable=v9", cwd=tmp_path)
     assert res.returncode == 2 and "unknown portable 'v9'" in res.stderr
     assert not (tmp_path / "runs").exists()
@@ -158,3 +163,47 @@ def test_a_killed_benchmark_resumes_without_redoing_a_finished_run(tmp_path):
     cells = json.loads(state.read_text())["cells"]
     assert cells["univtac/pybullet/reference/t0"]["attempts"] == 1
     assert "Benchmark kill" in (out / "benchmarks" / "kill" / "report.md").read_text()
+
+
+def test_every_table_of_the_benchmark_composes():
+    """Each cell's `harness run` config composes: no unknown entry, key or value in
+    conf/benchmark.yaml waits to fail hours into a benchmark."""
+    from harness.commandline.compose import compose
+
+    plan = benchmark_plan()
+    from harness.kernel.catalog import SIMS
+
+    distinct = {}  # one composition per entry (its simulator and seed change no key)
+    for name, table in plan["tables"].items():
+        assert set(table["seeds"]) <= set(plan["entries"]), name
+        assert table.get("focus", "vitar") in table["seeds"], name
+        assert set(table["sims"]) <= set(SIMS.names()), name
+        for cell in plan_cells(table["suite"], table["sims"], table["seeds"], None,
+                               plan["entries"]):
+            distinct.setdefault(cell.entry, cell)
+    for cell in distinct.values():
+        cfg = compose([f"suite={cell.suite}", f"sim={cell.sim}", f"method={cell.method}",
+                       *cell.overrides, f"train_seed={cell.train_seed}"])
+        assert cfg["method"]["name"] == cell.method
+
+
+def test_pages_wait_for_their_tables_and_are_made_once(tmp_path):
+    from harness.pipeline.benchmark import Page, run_pages
+
+    out = tmp_path / "runs"
+    state = BenchmarkState.open(out / "benchmarks" / "pages", "pages", "f" * 40, False)
+    marker = tmp_path / "made.txt"
+    pages = [Page("waits", ("python", "-c", "print(1)"), ("univtac_pybullet",)),
+             Page("made", ("python", "-c", f"open({str(marker)!r}, 'a').write('x')"))]
+    said: list[str] = []
+    outcomes = run_pages(state, pages, out, dict(os.environ), said.append)
+    assert [o["status"] for o in outcomes] == ["waiting", "finished"]
+    assert outcomes[0]["waits_for"] == ["univtac_pybullet"] and marker.read_text() == "x"
+    (out / "benchmarks" / "univtac_pybullet").mkdir(parents=True)
+    (out / "benchmarks" / "univtac_pybullet" / "outcomes.json").write_text(
+        json.dumps([{"status": "finished"}]))
+    state = BenchmarkState.open(out / "benchmarks" / "pages", "pages", "f" * 40, False)
+    outcomes = run_pages(state, pages, out, dict(os.environ), said.append)
+    assert [o["status"] for o in outcomes] == ["finished", "finished"]
+    assert marker.read_text() == "x"  # made once
+    assert "benchmark: page made: made earlier, kept" in said

@@ -154,12 +154,19 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child before e
 
 def harness_run(overrides: list[str], log: Path, env: dict[str, str]) -> int:
     """`harness run` in a child process, its output appended to `log`; its exit status."""
+    return child(["harness", "run", *overrides], log, env)
+
+
+def child(command: list[str], log: Path, env: dict[str, str]) -> int:
+    """A command in a child process (`harness ...` and `python ...` in this interpreter),
+    its output appended to `log`; its exit status."""
+    argv = ([sys.executable, "-m", "harness", *command[1:]] if command[0] == "harness" else
+            [sys.executable, *command[1:]] if command[0] == "python" else command)
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("a") as out:
-        out.write(f"\n# {_now()}: harness run {' '.join(overrides)}\n")
+        out.write(f"\n# {_now()}: {' '.join(command)}\n")
         out.flush()
-        proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *overrides],
-                                stdout=out, stderr=subprocess.STDOUT, env=env,
+        proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env,
                                 preexec_fn=_die_with_parent if os.name == "posix" else None)
         try:
             return proc.wait()
@@ -209,4 +216,60 @@ def run_cells(state: BenchmarkState, cells: list[Cell], output_dir: Path, common
         echo(f"benchmark: {label}: {'finished' if done else f'FAILED (exit {code})'} in "
              f"{seconds:.0f} s")
         outcomes.append(state.cells[cell.key])
+    return outcomes
+
+
+@dataclass(frozen=True)
+class Page:
+    """A page of docs/results/ made by a command of its own, after some tables (their
+    benchmarks finished) or other pages."""
+
+    name: str
+    command: tuple[str, ...]
+    after: tuple[str, ...] = ()
+
+    @staticmethod
+    def of(name: str, spec: dict[str, Any]) -> "Page":
+        return Page(name, tuple(spec["command"]), tuple(spec.get("after", ())))
+
+
+def table_finished(output_dir: Path, table: str) -> bool:
+    """Whether the benchmark of that table has every run finished (its outcomes.json)."""
+    outcomes = output_dir / "benchmarks" / table / "outcomes.json"
+    return outcomes.exists() and all(o["status"] == "finished"
+                                     for o in json.loads(outcomes.read_text()))
+
+
+def run_pages(state: BenchmarkState, pages: list[Page], output_dir: Path,
+              env: dict[str, str], echo) -> list[dict[str, Any]]:
+    """Each page's command, once: a page that finished at this benchmark's commit is kept;
+    one whose prerequisites have not finished waits (status "waiting")."""
+    logs = state.path.parent / "logs"
+    outcomes = []
+    for page in pages:
+        record = state.cells.setdefault(f"page/{page.name}", {"page": page.name,
+                                                               "attempts": 0})
+        if record.get("status") == "finished":
+            echo(f"benchmark: page {page.name}: made earlier, kept")
+            outcomes.append(record)
+            continue
+        missing = [a for a in page.after if not table_finished(output_dir, a)
+                   and state.cells.get(f"page/{a}", {}).get("status") != "finished"]
+        if missing:
+            echo(f"benchmark: page {page.name}: waits for {', '.join(missing)}")
+            record.update(status="waiting", waits_for=missing)
+            state.save()
+            outcomes.append(record)
+            continue
+        command = [part.replace("{output_dir}", str(output_dir)) for part in page.command]
+        echo(f"benchmark: page {page.name}: {' '.join(command)}")
+        record.update(status="running", attempts=record["attempts"] + 1, command=command)
+        state.save()
+        t0 = time.perf_counter()
+        code = child(command, logs / f"page_{page.name}.log", env)
+        record.update(status="finished" if code == 0 else "failed", exit_code=code,
+                      seconds=time.perf_counter() - t0, log=str(logs / f"page_{page.name}.log"))
+        state.save()
+        echo(f"benchmark: page {page.name}: {record['status']} in {record['seconds']:.0f} s")
+        outcomes.append(record)
     return outcomes

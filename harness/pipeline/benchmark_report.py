@@ -25,7 +25,7 @@ from harness.kernel.types import EpisodeRecord
 from harness.pipeline.plan import ConfigError
 from harness.runtime.records.journal import Journal
 
-FOCUS = "vitar"  # the entry the report compares every other one with
+FOCUS = "vitar"  # the entry the report compares every other one with, unless told
 
 
 @dataclass
@@ -108,7 +108,8 @@ def cost_row(run: BenchRun) -> dict[str, float]:
             "eval_wall_s": timing.get("evaluation_s", 0.0)}
 
 
-def sim_section(sim: str, runs: list[BenchRun]) -> tuple[list[str], dict[str, Any]]:
+def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
+                ) -> tuple[list[str], dict[str, Any]]:
     tasks = list(runs[0].summary["tasks"])
     order = list(dict.fromkeys(r.entry for r in runs))
     scores = _scores(runs, tasks)
@@ -135,9 +136,9 @@ def sim_section(sim: str, runs: list[BenchRun]) -> tuple[list[str], dict[str, An
                               "per_task": {t: seed_spread(scores[e][t]) for t in tasks},
                               "commits": commits[e],
                               "runs": [r.folder.name for r in runs if r.entry == e]}
-    if FOCUS in scores and len(order) > 1:
-        poi = probability_of_improvement(scores, FOCUS)
-        lines += ["", f"## {sim}: ViTaR against each method", "",
+    if focus in scores and len(order) > 1:
+        poi = probability_of_improvement(scores, focus)
+        lines += ["", f"## {sim}: {focus} against each method", "",
                   "P(ViTaR > it): the probability that ViTaR's success on a task beats the "
                   "method's, over every pair of their seeds (ties count half), averaged over "
                   "the tasks, with its 95% stratified bootstrap interval. Paired: ViTaR minus "
@@ -146,10 +147,10 @@ def sim_section(sim: str, runs: list[BenchRun]) -> tuple[list[str], dict[str, An
                   "| method | its IQM | ViTaR IQM - its | P(ViTaR > it) | paired, pooled | "
                   "pairs | p |", "|---|---|---|---|---|---|---|"]
         for e in order:
-            if e == FOCUS:
+            if e == focus:
                 continue
-            p = _paired(runs, FOCUS, e, None)
-            diff = iqm[FOCUS].value - iqm[e].value
+            p = _paired(runs, focus, e, None)
+            diff = iqm[focus].value - iqm[e].value
             paired = (f"{p.difference:+.3f} [{p.ci_low:+.3f}, {p.ci_high:+.3f}]" if p
                       else "-")
             lines.append(f"| {e} | {iqm[e].text()} | {diff:+.3f} | {poi[e].text()} | "
@@ -157,17 +158,17 @@ def sim_section(sim: str, runs: list[BenchRun]) -> tuple[list[str], dict[str, An
                          f"{f'{p.p_value:.3g}' if p else '-'} |")
             data["entries"][e]["vs_vitar"] = {"poi": poi[e].__dict__,
                                               "paired": p.to_dict() if p else None}
-        lines += ["", f"## {sim}: ViTaR minus each method, per task", "",
+        lines += ["", f"## {sim}: {focus} minus each method, per task", "",
                   "Paired on the same starts, pooled over the seeds both have; 95% Newcombe "
                   "interval; * where the exact McNemar p < 0.05 (not corrected for the "
                   "tasks).", "", "| method | " + " | ".join(tasks) + " |",
                   "|---|" + "---|" * len(tasks)]
         for e in order:
-            if e == FOCUS:
+            if e == focus:
                 continue
             cells = []
             for t in tasks:
-                p = _paired(runs, FOCUS, e, t)
+                p = _paired(runs, focus, e, t)
                 cells.append("-" if p is None else
                              f"{p.difference:+.2f} [{p.ci_low:+.2f}, {p.ci_high:+.2f}]"
                              + ("*" if p.p_value < 0.05 else ""))
@@ -193,7 +194,7 @@ def sim_section(sim: str, runs: list[BenchRun]) -> tuple[list[str], dict[str, An
 
 
 def write_benchmark_report(name: str, commit: str, folders: list[Path], path: Path,
-                           allow_mixed: bool = False) -> Path:
+                           allow_mixed: bool = False, focus: str = FOCUS) -> Path:
     """The report of these finished runs, at `path` (and report.json beside it)."""
     runs = [load_bench_run(f) for f in folders]
     check_one_commit(runs, allow_mixed)
@@ -207,7 +208,7 @@ def write_benchmark_report(name: str, commit: str, folders: list[Path], path: Pa
             "tagged `benchmark=" + name + "`.", ""]
     data: dict[str, Any] = {"benchmark": name, "commit": commit, "sims": {}}
     for sim, rs in by_sim.items():
-        lines, data["sims"][sim] = sim_section(sim, rs)
+        lines, data["sims"][sim] = sim_section(sim, rs, focus)
         body += [*lines, ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     (path.parent / (path.stem + ".json")).write_text(json.dumps(data, indent=2, default=float))
