@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
     ("episodes=-3", "episodes must be a positive integer, got -3"),
     ("protocol=quick", "unknown protocol 'quick'; valid: full, smoke"),
     ("executor.workers=0", "executor.workers must be a positive integer"),
-    ("nonsense=1", "unknown run setting 'nonsense'; valid: base, episodes, "),
+    ("nonsense=1", "unknown run setting 'nonsense'; valid: base, benchmark, episodes, "),
     ("method=vitar method.ram=best", "vitar ram 'best' is not one of: egm_greedy"),
     ("method=vitar method.colour=red", "unknown method (vitar) setting 'method.colour'; valid: "
                                        "branches, egm_loss, "),
