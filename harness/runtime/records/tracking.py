@@ -12,6 +12,7 @@ import os
 import subprocess
 import tempfile
 from collections.abc import Iterable
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,22 @@ def write_episode_table(records: Iterable[EpisodeRecord], path: Path) -> None:
         w.writerows(rows)
 
 
+SQLITE_WAIT_MS = 120_000  # how long a write waits for another process's lock on the store
+
+
+@lru_cache(maxsize=1)
+def wait_for_locked_sqlite() -> None:
+    """Every SQLite connection this process opens waits up to SQLITE_WAIT_MS for a lock
+    held by another writer (SQLite's default is to fail after 5 s: many runs, one store)."""
+    from sqlalchemy import event
+    from sqlalchemy.engine import Engine
+
+    @event.listens_for(Engine, "connect")
+    def _busy_timeout(dbapi_connection, _record) -> None:
+        if type(dbapi_connection).__module__ == "sqlite3":
+            dbapi_connection.execute(f"PRAGMA busy_timeout = {SQLITE_WAIT_MS}")
+
+
 class Tracker:
     def __init__(self, uri: str, output_dir: Path, outbox: Path | None = None) -> None:
         """`outbox`: where writes wait when the server is down (harness.runtime.records.outbox);
@@ -99,13 +116,23 @@ class Tracker:
 
     def _init_sqlite(self, uri: str) -> None:
         """Create a new store with its default artifact root beside it (MLflow would
-        otherwise point the Default experiment at ./mlruns of whatever folder we are in)."""
-        if Path(uri[len("sqlite:///"):]).exists():
-            return
+        otherwise point the Default experiment at ./mlruns of whatever folder we are in).
+        Runs that start together on a new store would each run MLflow's migrations at
+        once and break them (alembic: "Online migration expected to match one row"): the
+        first to take the lock beside the store creates it, the others wait, then find
+        it made. A locked database is waited for (busy_timeout), not fatal."""
+        import fcntl
+
         from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
 
-        Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
-        SqlAlchemyStore(uri, (self.output_dir.resolve() / "mlartifacts").as_uri())
+        wait_for_locked_sqlite()
+        path = Path(uri[len("sqlite:///"):])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path.with_name(path.name + ".lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            # on a store that exists this only checks its tables (and finishes a creation
+            # a killed process left half done)
+            SqlAlchemyStore(uri, (self.output_dir.resolve() / "mlartifacts").as_uri())
 
     def experiment(self, name: str) -> str:
         exp = self.client.get_experiment_by_name(name)
@@ -115,7 +142,14 @@ class Tracker:
         if self.uri.startswith("sqlite:"):
             # Keep artifacts beside the store rather than in whatever folder we run from.
             location = (self.output_dir.resolve() / "mlartifacts" / name).as_uri()
-        return self.client.create_experiment(name, artifact_location=location)
+        from mlflow.exceptions import MlflowException
+
+        try:
+            return self.client.create_experiment(name, artifact_location=location)
+        except MlflowException as exc:  # another run made it since we looked
+            if exc.error_code != "RESOURCE_ALREADY_EXISTS":
+                raise
+            return self.client.get_experiment_by_name(name).experiment_id
 
     def start_parent(self, experiment_id: str, run_name: str, config: dict,
                      tags: dict[str, str]) -> str:
