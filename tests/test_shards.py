@@ -67,3 +67,30 @@ def test_a_missing_or_conflicting_episode_stops_the_merge_and_writes_nothing(run
     assert not (out / "conflict").exists()
     assert main(["run", "shard=2/2", f"output_dir={out}"]) == 2
     assert "shard must be i/n with 0 <= i < n" in capsys.readouterr().err
+
+
+def test_merged_shards_of_a_learned_method_keep_its_models(tmp_path, capsys):
+    """The merged run holds the trained models (its folder and its MLflow run): the shard
+    folders can go, and the run still loads as a frozen base."""
+    from mlflow.tracking import MlflowClient
+
+    out = tmp_path / "runs"
+    act = [*RUN, "tasks=[lift_can]", "episodes=2", "method=act", "method.demos=2",
+           "method.steps=3", "variant=tiny", f"output_dir={out}"]
+    for i in range(2):
+        assert main([*act, f"shard={i}/2"]) == 0
+    shards = sorted(out.glob("*__shard*of2"))
+    assert main(["merge", f"shards=[{shards[0]},{shards[1]}]", "run_name=merged"]) == 0
+    for s in shards:
+        shutil.rmtree(s)
+    report = json.loads((out / "merged" / "train" / "report.json").read_text())
+    assert report["updates"]["model_dir"] == str((out / "merged" / "train").resolve())
+    assert (out / "merged" / "train" / "lift_can.pt").exists()
+    merged = json.loads((out / "merged" / "summary.json").read_text())
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    logged = [a.path for a in client.list_artifacts(merged["mlflow"]["parent_run_id"],
+                                                     "models")]
+    assert "models/lift_can.pt" in logged
+    # the merged run as a frozen base: its model is found and run
+    assert main([*RUN, "tasks=[lift_can]", "episodes=1", "method=reference", "base=policy",
+                 "base.model=merged", f"output_dir={out}", "run_name=over_merged"]) == 0

@@ -99,10 +99,27 @@ def run_merge(cfg: MergeConfig) -> int:
             journal.append(records[key])
     finally:
         journal.close()
-    if (first / "train" / "report.json").exists():  # a learned method: its trained models
-        shutil.copytree(first / "train", out / name / "train")
-    Run({**whole, "resume": name}).execute()  # every phase: the journal has the episodes
+    trained = (first / "train" / "report.json").exists()  # a learned method
+    if trained:
+        keep_models(first / "train", out / name / "train")
+    run = Run({**whole, "resume": name})
+    run.execute()  # every phase: the journal has the episodes
+    if trained:  # the merged MLflow run holds the models too (base=policy can load them)
+        for model in sorted((out / name / "train").iterdir()):
+            if model.suffix in (".pt", ".zip", ".json") and model.name != "report.json":
+                run.tracker.log_path(run.parent, model, "models")
     return 0
+
+
+def keep_models(shard_train: Path, merged_train: Path) -> None:
+    """The shard's trained models copied into the merged run, which then points at its own
+    copy (report.json's model_dir): the shard folders can be deleted."""
+    shutil.copytree(shard_train, merged_train)
+    report_path = merged_train / "report.json"
+    report = json.loads(report_path.read_text())
+    if "model_dir" in report.get("updates", {}):
+        report["updates"]["model_dir"] = str(merged_train.resolve())
+    report_path.write_text(json.dumps(report, indent=2, default=float))
 
 
 COMMAND = Command("shard folders of one run (harness run shard=i/n) joined into one run,\n"
