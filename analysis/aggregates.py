@@ -49,10 +49,12 @@ class Estimate:
         return f"{f.format(self.value)} [{f.format(self.low)}, {f.format(self.high)}]"
 
 
-def _resampled_rates(scores: Scores, reps: int, rng: np.random.Generator
-                     ) -> dict[str, dict[str, np.ndarray]]:
+def resampled_rates(scores: Scores, reps: int = REPS, seed: int = 0
+                    ) -> dict[str, dict[str, np.ndarray]]:
     """method -> task -> (reps, seeds) resampled success rates; per task the episode
-    indices of a seed slot are shared by every method (paired starts)."""
+    indices of a seed slot are shared by every method (paired starts). One set serves
+    both iqm_estimates and probability_of_improvement."""
+    rng = np.random.default_rng(seed)
     tasks = list(next(iter(scores.values())))
     out: dict[str, dict[str, np.ndarray]] = {m: {} for m in scores}
     for task in tasks:
@@ -75,9 +77,11 @@ def _interval(point: float, samples: np.ndarray) -> Estimate:
     return Estimate(float(point), float(lo), float(hi))
 
 
-def iqm_estimates(scores: Scores, reps: int = REPS, seed: int = 0) -> dict[str, Estimate]:
-    """Per method: the IQM over task x seed, with its stratified bootstrap 95% interval."""
-    boot = _resampled_rates(scores, reps, np.random.default_rng(seed))
+def iqm_estimates(scores: Scores, reps: int = REPS, seed: int = 0,
+                  boot: dict[str, dict[str, np.ndarray]] | None = None) -> dict[str, Estimate]:
+    """Per method: the IQM over task x seed, with its stratified bootstrap 95% interval
+    (over `boot`, resampled_rates', when given)."""
+    boot = boot or resampled_rates(scores, reps, seed)
     out = {}
     for method, per_task in scores.items():
         samples = np.concatenate([boot[method][t] for t in per_task], axis=1)
@@ -92,12 +96,13 @@ def _improvement(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return gt + 0.5 * eq
 
 
-def probability_of_improvement(scores: Scores, of: str, reps: int = REPS, seed: int = 0
+def probability_of_improvement(scores: Scores, of: str, reps: int = REPS, seed: int = 0,
+                               boot: dict[str, dict[str, np.ndarray]] | None = None
                                ) -> dict[str, Estimate]:
     """P(`of` beats each other method on a task): per task, over every pair of their seeds'
     success rates (a tie counts half), averaged over the tasks; stratified bootstrap 95%
-    intervals on the shared resamples."""
-    boot = _resampled_rates(scores, reps, np.random.default_rng(seed))
+    intervals on the shared resamples (`boot`, resampled_rates', when given)."""
+    boot = boot or resampled_rates(scores, reps, seed)
     x = scores[of]
     out = {}
     for method, y in scores.items():

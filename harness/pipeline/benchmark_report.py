@@ -18,7 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from analysis.aggregates import iqm_estimates, probability_of_improvement, seed_spread
+from analysis.aggregates import (
+    iqm_estimates,
+    probability_of_improvement,
+    resampled_rates,
+    seed_spread,
+)
 from analysis.paired_comparison import paired_result
 from harness.commandline.publish import publish
 from harness.kernel.types import EpisodeRecord
@@ -99,11 +104,18 @@ def _paired(runs: list[BenchRun], focus: str, other: str, task: str | None):
 
 
 def cost_row(run: BenchRun) -> dict[str, float]:
+    """A run's cost; nan where it is not known (demonstrations recorded before their steps
+    were counted: training_cost's sim_steps is null)."""
     c = run.summary.get("training_cost", {})
     timing = run.summary.get("timing", {})
-    return {"sim_steps": c.get("sim_steps", 0), "restores": c.get("restores", 0),
-            "demos": c.get("demos", 0), "demo_steps": c.get("demo_steps", 0),
-            "gradient_steps": c.get("gradient_steps", 0),
+
+    def count(key: str) -> float:
+        value = c.get(key, 0)
+        return float("nan") if value is None else float(value)
+
+    return {"sim_steps": count("sim_steps"), "restores": count("restores"),
+            "demos": count("demos"), "demo_steps": count("demo_steps"),
+            "gradient_steps": count("gradient_steps"),
             "train_wall_s": timing.get("collection_s", 0.0) + timing.get("training_s", 0.0),
             "eval_wall_s": timing.get("evaluation_s", 0.0)}
 
@@ -113,7 +125,8 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
     tasks = list(runs[0].summary["tasks"])
     order = list(dict.fromkeys(r.entry for r in runs))
     scores = _scores(runs, tasks)
-    iqm = iqm_estimates(scores)
+    boot = resampled_rates(scores)  # one set of resamples for the IQMs and P(improvement)
+    iqm = iqm_estimates(scores, boot=boot)
     seeds = {e: scores[e][tasks[0]].shape[0] for e in order}
     commits = {e: sorted({r.commit[:10] for r in runs if r.entry == e}) for e in order}
     lines = [f"## {sim}: success per task", "",
@@ -125,19 +138,18 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
              "|---|---|" + "---|" * (len(tasks) + 3)]
     data: dict[str, Any] = {"tasks": tasks, "entries": {}}
     for e in order:
-        cells = []
-        for t in tasks:
-            mean, lo, hi = seed_spread(scores[e][t])
-            cells.append(f"{mean:.2f}" + (f" ({lo:.2f}-{hi:.2f})" if seeds[e] > 1 else ""))
+        per_task = {t: seed_spread(scores[e][t]) for t in tasks}
+        cells = [f"{mean:.2f}" + (f" ({lo:.2f}-{hi:.2f})" if seeds[e] > 1 else "")
+                 for mean, lo, hi in per_task.values()]
         mean = float(np.mean([scores[e][t].mean() for t in tasks]))
         lines.append(f"| {e} | {seeds[e]} | " + " | ".join(cells) + f" | {mean:.3f} | "
                      f"{iqm[e].text()} | {', '.join(commits[e])} |")
         data["entries"][e] = {"seeds": seeds[e], "mean": mean, "iqm": iqm[e].__dict__,
-                              "per_task": {t: seed_spread(scores[e][t]) for t in tasks},
+                              "per_task": per_task,
                               "commits": commits[e],
                               "runs": [r.folder.name for r in runs if r.entry == e]}
     if focus in scores and len(order) > 1:
-        poi = probability_of_improvement(scores, focus)
+        poi = probability_of_improvement(scores, focus, boot=boot)
         lines += ["", f"## {sim}: {focus} against each method", "",
                   "P(ViTaR > it): the probability that ViTaR's success on a task beats the "
                   "method's, over every pair of their seeds (ties count half), averaged over "
@@ -185,10 +197,8 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
     for e in order:
         rows = [cost_row(r) for r in runs if r.entry == e]
         m = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-        lines.append(f"| {e} | {m['sim_steps']:,.0f} | {m['restores']:,.0f} | "
-                     f"{m['demos']:,.0f} | {m['demo_steps']:,.0f} | "
-                     f"{m['gradient_steps']:,.0f} | {m['train_wall_s']:,.0f} | "
-                     f"{m['eval_wall_s']:,.0f} |")
+        lines.append(f"| {e} | " + " | ".join("n/a" if np.isnan(v) else f"{v:,.0f}"
+                                              for v in m.values()) + " |")
         data["entries"][e]["cost"] = m
     return lines, data
 

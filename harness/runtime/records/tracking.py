@@ -130,9 +130,10 @@ class Tracker:
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path.with_name(path.name + ".lock"), "w") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
-            # on a store that exists this only checks its tables (and finishes a creation
-            # a killed process left half done)
-            SqlAlchemyStore(uri, (self.output_dir.resolve() / "mlartifacts").as_uri())
+            # the creator holds the lock until it is done: a store found here is whole
+            # (MlflowClient's own store finishes one a killed creator left half made)
+            if not path.exists():
+                SqlAlchemyStore(uri, (self.output_dir.resolve() / "mlartifacts").as_uri())
 
     def experiment(self, name: str) -> str:
         exp = self.client.get_experiment_by_name(name)
