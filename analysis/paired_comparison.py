@@ -2,23 +2,30 @@
 
 Per task the episodes are paired by seed. Where every pair is the same episode (every
 field of the record but its wall time), the task is *identical*: a deterministic rerun
-says so exactly, without a test. Otherwise:
+says so exactly, without a test. Otherwise two paired signals are tested:
 
-- the exact McNemar test on the discordant pairs (statsmodels), Holm-corrected across the
-  tasks (statsmodels' multipletests);
-- Newcombe's interval (his method 10: Wilson intervals of the two marginal rates, corrected
-  for their correlation) for the paired difference B - A.
+- success: the exact McNemar test on the discordant pairs (statsmodels), with Newcombe's
+  interval (his method 10: Wilson intervals of the two marginal rates, corrected for their
+  correlation) for the paired difference B - A;
+- progress, the task's own measure of how far an episode got (0-1): the Wilcoxon
+  signed-rank test on the paired differences B - A (scipy; pairs that did not move are
+  left out). It sees an episode that got less far without failing, or failed later, so it
+  is the more sensitive of the two.
 
-The verdict of a task, with `alpha` (default 0.05) and `margin` (default 0.10):
+All 2 x tasks p-values are Holm-corrected together (statsmodels' multipletests), so a
+comparison calls a false regression no more often than `alpha` whatever its number of
+tasks and signals. The verdict of a task, with `alpha` (default 0.05) and `margin`
+(default 0.10):
 
-- IMPROVED / REGRESSED: the Holm-adjusted p < alpha, by the sign of the difference;
-- HELD: not significant, and the interval's lower end is above -margin (a drop larger than
-  the margin is ruled out); an identical task is HELD;
-- UNDERPOWERED: not significant, and a drop larger than the margin is not ruled out (too
-  few episodes to say it held).
+- REGRESSED / IMPROVED: a signal's Holm-adjusted p < alpha, by the sign of its
+  difference (a drop in either signal is a regression);
+- HELD: neither significant, and Newcombe's interval for success rules out a drop larger
+  than the margin; an identical task is HELD;
+- UNDERPOWERED: neither significant, and a drop larger than the margin is not ruled out
+  (too few episodes to say it held).
 
-The overall verdict pools every task's pairs into one more test with the same rules, and
-is REGRESSED as soon as any task is.
+The pooled line tests every task's pairs together, both signals Holm-corrected as a pair,
+with the same rules; the overall verdict is REGRESSED as soon as a task or the pool is.
 """
 
 from __future__ import annotations
@@ -76,6 +83,17 @@ def mcnemar_exact(a_only: int, b_only: int) -> float:
     return float(mcnemar([[0, a_only], [b_only, 0]], exact=True).pvalue)
 
 
+def wilcoxon_progress(pairs: list[tuple[EpisodeRecord, EpisodeRecord]]) -> float:
+    """Two-sided Wilcoxon signed-rank p-value of the progress differences B - A; 1.0 when
+    no pair moved."""
+    diffs = [b.progress - a.progress for a, b in pairs]
+    if not any(diffs):
+        return 1.0
+    from scipy.stats import wilcoxon
+
+    return float(wilcoxon(diffs, zero_method="wilcox").pvalue)
+
+
 @dataclass
 class PairedResult:
     """One task's (or the pooled) comparison."""
@@ -90,8 +108,16 @@ class PairedResult:
     ci_low: float
     ci_high: float
     p_value: float
+    progress_difference: float = 0.0  # mean over the pairs of B's progress - A's
+    progress_p_value: float = 1.0
+    changed_seeds: list[int] = field(default_factory=list)  # pairs that are not the same episode
     p_adjusted: float = 1.0
+    progress_p_adjusted: float = 1.0
     verdict: str = "UNDERPOWERED"
+
+    @property
+    def changed(self) -> int:
+        return len(self.changed_seeds)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -106,19 +132,41 @@ def paired_result(pairs: list[tuple[EpisodeRecord, EpisodeRecord]]) -> PairedRes
     neither = len(pairs) - a_only - b_only - both
     lo, hi = newcombe_paired_interval(both, a_only, b_only, neither)
     p = mcnemar_exact(a_only, b_only)
+    changed = [b.seed for a, b in pairs if not same_episode(a, b)]
+    p_progress = wilcoxon_progress(pairs) if changed else 1.0
     return PairedResult(pairs=len(pairs), a_successes=both + a_only, b_successes=both + b_only,
-                        a_only=a_only, b_only=b_only,
-                        identical=all(same_episode(a, b) for a, b in pairs),
+                        a_only=a_only, b_only=b_only, identical=not changed,
                         difference=(b_only - a_only) / len(pairs), ci_low=lo, ci_high=hi,
-                        p_value=p, p_adjusted=p)
+                        p_value=p, p_adjusted=p,
+                        progress_difference=sum(b.progress - a.progress for a, b in pairs)
+                        / len(pairs),
+                        progress_p_value=p_progress, progress_p_adjusted=p_progress,
+                        changed_seeds=changed)
 
 
 def verdict(r: PairedResult, alpha: float, margin: float) -> str:
     if r.identical:
         return "HELD"
-    if r.p_adjusted < alpha:
-        return "IMPROVED" if r.difference > 0 else "REGRESSED"
+    signals = ((r.p_adjusted, r.difference), (r.progress_p_adjusted, r.progress_difference))
+    if any(p < alpha and d < 0 for p, d in signals):
+        return "REGRESSED"
+    if any(p < alpha and d > 0 for p, d in signals):
+        return "IMPROVED"
     return "HELD" if r.ci_low > -margin else "UNDERPOWERED"
+
+
+def holm(p_values: list[float], alpha: float) -> list[float]:
+    """Holm-adjusted p-values (statsmodels)."""
+    from statsmodels.stats.multitest import multipletests
+
+    return [float(p) for p in multipletests(p_values, alpha=alpha, method="holm")[1]]
+
+
+def _adjust(results: list[PairedResult], alpha: float) -> None:
+    """One Holm family: both signals of every result."""
+    adjusted = holm([r.p_value for r in results] + [r.progress_p_value for r in results], alpha)
+    for r, p_success, p_progress in zip(results, adjusted, adjusted[len(results):]):
+        r.p_adjusted, r.progress_p_adjusted = p_success, p_progress
 
 
 @dataclass
@@ -171,14 +219,11 @@ def compare_records(a: Mapping[str, Iterable[EpisodeRecord]],
         tasks[t] = paired_result(pairs)
         if len(ra) != len(seeds) or len(rb) != len(seeds):
             unmatched[t] = {"a": len(ra) - len(seeds), "b": len(rb) - len(seeds)}
-    from statsmodels.stats.multitest import multipletests
-
-    p = [tasks[t].p_value for t in shared]
-    adjusted = multipletests(p, alpha=alpha, method="holm")[1]
-    for t, padj in zip(shared, adjusted):
-        tasks[t].p_adjusted = float(padj)
+    _adjust([tasks[t] for t in shared], alpha)
+    for t in shared:
         tasks[t].verdict = verdict(tasks[t], alpha, margin)
     overall = paired_result(pooled)
+    _adjust([overall], alpha)
     overall.verdict = ("REGRESSED" if any(r.verdict == "REGRESSED" for r in tasks.values())
                        else verdict(overall, alpha, margin))
     for t in a:
@@ -192,26 +237,34 @@ def compare_records(a: Mapping[str, Iterable[EpisodeRecord]],
 
 def format_comparison(c: Comparison, name_a: str, name_b: str) -> str:
     """Markdown: per task A, B, the difference with Newcombe's interval, McNemar's p (raw
-    and Holm-adjusted) and the verdict; then the pooled line and the overall verdict."""
+    and Holm-adjusted), the progress difference with Wilcoxon's p (raw and Holm-adjusted),
+    the episodes that changed and the verdict; then the pooled line and the overall
+    verdict."""
     rows = [f"| task | A: {name_a} | B: {name_b} | B - A [95% Newcombe] | discordant A/B "
-            "| McNemar p | Holm p | verdict |", "|---|---|---|---|---|---|---|---|"]
+            "| McNemar p (Holm) | progress B - A | Wilcoxon p (Holm) | changed | verdict |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
 
-    def line(label: str, r: PairedResult, holm: str) -> str:
+    def line(label: str, r: PairedResult) -> str:
         v = r.verdict + (" (identical)" if r.identical else "")
         return (f"| {label} | {r.a_successes}/{r.pairs} | {r.b_successes}/{r.pairs} | "
                 f"{r.difference:+.2f} [{r.ci_low:+.2f}, {r.ci_high:+.2f}] | "
-                f"{r.a_only}/{r.b_only} | {r.p_value:.3g} | {holm} | {v} |")
+                f"{r.a_only}/{r.b_only} | {r.p_value:.3g} ({r.p_adjusted:.3g}) | "
+                f"{r.progress_difference:+.3f} | {r.progress_p_value:.3g} "
+                f"({r.progress_p_adjusted:.3g}) | {r.changed} | {v} |")
 
     for t, r in c.tasks.items():
-        rows.append(line(t, r, f"{r.p_adjusted:.3g}"))
-    rows.append(line("**all (pooled)**", c.overall, "-"))
+        rows.append(line(t, r))
+    rows.append(line("**all (pooled)**", c.overall))
     n = c.overall.pairs
     head = (f"identical: all {n} matched episodes are the same in A and B." if c.identical
-            else f"verdict: {c.overall.verdict} over {n} matched episodes.")
+            else f"verdict: {c.overall.verdict} over {n} matched episodes "
+                 f"({c.overall.changed} of them changed).")
     notes = [head, "", *rows, "",
-             f"Thresholds: alpha {c.alpha} on the exact McNemar test, Holm-corrected across "
-             f"the {len(c.tasks)} tasks; HELD needs Newcombe's 95% interval above "
-             f"-{c.margin:.2f}, else UNDERPOWERED."]
+             f"Thresholds: alpha {c.alpha} on the exact McNemar test (success) and the "
+             f"Wilcoxon signed-rank test (progress), Holm-corrected across the "
+             f"{2 * len(c.tasks)} tests of the {len(c.tasks)} tasks (and across the pooled "
+             f"line's two); HELD needs Newcombe's 95% interval above -{c.margin:.2f}, else "
+             f"UNDERPOWERED. `changed`: matched episodes that are not the same episode."]
     if c.unmatched:
         notes.append("Unmatched episodes (compared only on shared seeds): " + ", ".join(
             f"{t} A {u['a']} B {u['b']}" for t, u in c.unmatched.items()) + ".")

@@ -37,7 +37,8 @@ LONGEST = ("test_vitar_collects_trains_evaluates_and_logs_and_a_rerun_is_identic
            "test_compare_says_identical_for_a_rerun_and_regressed_for_a_degraded_base",
            "test_the_ui_filters_a_suite_compares_methods_per_task_and_shows_videos",
            "test_an_imitation_baseline_trains_on_logged_demonstrations_and_is_tracked",
-           "test_nightly_accepts_then_catches_a_degraded_base",
+           "test_nightly_accepts_then_catches_a_degraded_build",
+           "test_a_cluster_run_with_a_node_removed_equals_the_single_machine_run",
            "test_a_smoke_suite_on_ray_equals_processes_episode_by_episode")
 
 

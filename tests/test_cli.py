@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.mark.parametrize("override,needle", [
-    ("suite=univtak", "unknown suite 'univtak'; valid: nightly, physical, univtac"),
+    ("suite=univtak", "unknown suite 'univtak'; valid: physical, univtac"),
     ("realism=mars", "unknown realism 'mars'; valid: nominal, physical"),
     ("method=vitarr", "unknown method 'vitarr'; valid: "),
     ("sim=gazebo", "unknown sim 'gazebo'; valid: maniskill, pybullet, robosuite"),
@@ -52,7 +52,7 @@ def test_a_bad_value_exits_2_from_the_command_line_itself(tmp_path):
     out = tmp_path / "out"
     res = harness("run", "suite=univtak", f"output_dir={out}", cwd=tmp_path, isolated=True)
     assert res.returncode == 2, res.stderr
-    assert "unknown suite 'univtak'; valid: nightly, physical, univtac" in res.stderr
+    assert "unknown suite 'univtak'; valid: physical, univtac" in res.stderr
     assert not out.exists() and not (tmp_path / "mlruns").exists()
 
 

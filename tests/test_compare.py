@@ -70,11 +70,34 @@ def test_a_clear_drop_regresses_after_holm_and_a_clear_gain_improves():
     c = compare_records(a, b)
     assert c.tasks["t1"].verdict == "REGRESSED" and c.tasks["t2"].verdict == "IMPROVED"
     assert c.tasks["t3"].identical
-    # Holm: the smallest of three p-values is multiplied by 3, the next by 2
-    p = sorted(r.p_value for r in c.tasks.values())
-    adjusted = sorted(r.p_adjusted for r in c.tasks.values())
-    assert adjusted[0] == pytest.approx(3 * p[0])
+    # Holm over both signals of the three tasks: the smallest of six p-values is multiplied
+    # by 6
+    p = sorted([r.p_value for r in c.tasks.values()]
+               + [r.progress_p_value for r in c.tasks.values()])
+    adjusted = sorted([r.p_adjusted for r in c.tasks.values()]
+                      + [r.progress_p_adjusted for r in c.tasks.values()])
+    assert adjusted[0] == pytest.approx(6 * p[0])
     assert c.overall.verdict == "REGRESSED" and c.regressed  # any task's regression is one
+    assert c.tasks["t1"].changed_seeds == list(range(12)) and c.tasks["t3"].changed == 0
+
+
+def test_progress_finds_a_drop_that_success_does_not():
+    # the same successes, but B's failures got less far (0.3 -> 0.1) on 20 of 40 starts
+    a = runs({"lift_can": [True, False] * 20})
+    b = runs({"lift_can": [True, False] * 20})
+    for r in b["lift_can"]:
+        if not r.success:
+            r.progress = 0.1
+    c = compare_records(a, b)
+    task = c.tasks["lift_can"]
+    assert task.a_only == task.b_only == 0 and task.p_value == 1.0
+    assert task.progress_difference == pytest.approx(-0.1) and task.progress_p_adjusted < 0.05
+    assert task.verdict == "REGRESSED" and c.regressed and task.changed == 20
+    # a progress that moved both ways alike is no signal
+    for i, r in enumerate(b["lift_can"]):
+        if not r.success:
+            r.progress = 0.1 if i % 4 == 1 else 0.5
+    assert compare_records(a, b).tasks["lift_can"].verdict != "REGRESSED"
 
 
 def test_runs_without_shared_seeds_or_tasks_are_an_error_naming_them():

@@ -1,11 +1,24 @@
-# `harness nightly`: every method in every simulator on the nightly suite, each compared
-# with its last accepted run. An entry is a name (the report's), the method, its episodes
-# per task (null: the suite's 20) and the overrides that make its training nightly-sized.
-suite: nightly
+# `harness nightly`: every entry in every simulator on every task of every suite, each
+# compared with its last accepted run (harness/commands/nightly.py).
+suites: [univtac, physical]
 sims: [pybullet, maniskill, robosuite]
+# What a night must find, and with what power (harness/pipeline/nightly_plan.py): the
+# `power` entries get the episodes for it. churn: the share of episodes whose outcome flips
+# either way when the code changes without changing the rate. Measured for the reference:
+# 0-14% per task under a 1e-3 rad change of the start posture, 28% on one task
+# (docs/changes/ik_change); 10% covers all but that one.
+gate:
+  drop_task: 0.15
+  drop_pooled: 0.05
+  power: 0.8
+  churn: 0.10
+  budget_minutes: 20
+# An entry: the method, its episodes per task (`power`: sized by the gate; a number: fixed
+# by the budget; null: the suite's), the overrides that make its training nightly-sized,
+# and optionally the simulators it runs in (default: all).
 entries:
-  reference: {method: reference, episodes: null, overrides: []}
-  expert: {method: expert, episodes: 5, overrides: []}
+  reference: {method: reference, episodes: power}
+  expert: {method: expert, episodes: power}
   vitar:
     method: vitar
     episodes: 5
