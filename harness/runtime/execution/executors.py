@@ -156,11 +156,13 @@ class RaySession(Session):
     """Ray actors for every batch; Ray itself is started here (unless `address` names a
     running cluster) and stopped at close."""
 
-    def __init__(self, spec: WorkerSpec, workers: int, faults: Faults,
+    def __init__(self, spec: WorkerSpec, workers: int | None, faults: Faults,
                  address: str | None) -> None:
-        from harness.runtime.execution.ray_pool import RayPool, start_ray
+        from harness.runtime.execution.ray_pool import RayPool, cluster_cpus, start_ray
 
-        self.started_ray = start_ray(workers, address)
+        self.started_ray = start_ray(workers or default_workers(), address)
+        if workers is None:  # a cluster's workers fill its CPUs; a local Ray has ours
+            workers = max(1, cluster_cpus()) if address else default_workers()
         super().__init__(RayPool(spec, workers), workers, faults)
 
     def close(self) -> None:
@@ -168,6 +170,7 @@ class RaySession(Session):
 
         try:
             super().close()
+            self.pool.report()  # type: ignore[attr-defined]
         finally:
             if self.started_ray:
                 stop_ray()
@@ -183,7 +186,7 @@ def session(name: str, spec: WorkerSpec, workers: int | None = None,
     if name == "serial":
         return SerialSession(spec)
     if name == "ray":
-        return RaySession(spec, n, faults or Faults(), address)
+        return RaySession(spec, workers, faults or Faults(), address)
     return Session(ProcessPool(spec, n), n, faults or Faults())
 
 

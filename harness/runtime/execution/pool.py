@@ -5,7 +5,10 @@ A worker that dies (a segfault, SIGKILL, the kernel's OOM killer) or a job that 
 `Faults.job_timeout_s` costs only that job: the worker is replaced, the job is run again
 `Faults.retries` times on a fresh one (at least `Job.retries_when_lost`: once for a job
 whose loss has no record), and then it is recorded as lost through
-`Job.failed` (an episode becomes an `error` record; other jobs raise JobFailed). An
+`Job.failed` (an episode becomes an `error` record; other jobs raise JobFailed). A worker
+lost with its machine (a Ray node that left the cluster) is no fault of its job: the job
+runs again on another worker, untried, and a slot the smaller cluster has no room for is
+retired. An
 exception raised inside a job is the job's own business (an episode records it) and
 propagates, with the worker's traceback, as JobError.
 """
@@ -55,6 +58,9 @@ DONE, RAISED, DIED, BROKEN, READY = "done", "raised", "died", "broken", "ready"
 # a slot whose worker dies unbuilt this many times in a row, stops the run.
 UNBUILT = "unbuilt"
 UNBUILT_LIMIT = 2
+# A worker lost with its machine (a cluster node that left): the job was not at fault, so
+# it runs again elsewhere without counting as a try.
+LEFT = "left"
 
 
 class Pool(ABC):
@@ -69,8 +75,8 @@ class Pool(ABC):
 
     @abstractmethod
     def wait(self, busy: list[int], timeout: float | None) -> list[tuple[int, str, Any]]:
-        """(worker, DONE | RAISED | DIED | BROKEN | UNBUILT | READY, payload) for busy workers
-        that have news, after at most `timeout` seconds ([] when none has)."""
+        """(worker, DONE | RAISED | DIED | LEFT | BROKEN | UNBUILT | READY, payload) for busy
+        workers that have news, after at most `timeout` seconds ([] when none has)."""
 
     @abstractmethod
     def kill(self, i: int) -> None: ...
@@ -78,6 +84,11 @@ class Pool(ABC):
     @abstractmethod
     def close(self, i: int) -> None:
         """Stop an idle worker cleanly (its engine and base are closed)."""
+
+    def can_restart(self, i: int) -> bool:
+        """Room for a fresh worker in slot i (a cluster that lost a node may have none: the
+        slot is then retired, and the others go on)."""
+        return True
 
 
 def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
@@ -92,16 +103,23 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
     n = min(workers, len(todo))
     held: list[tuple[Job, int, float] | None] = [None] * n  # (job, tries, started)
     unbuilt = [0] * n  # deaths before READY in a row, per slot
+    retired: set[int] = set()  # slots whose worker died with no room for a new one
     own = running is None  # these workers are this batch's alone
     live = set() if running is None else running
     try:
         for i in range(n):
             if i not in live:
-                pool.start(i)
-                live.add(i)
+                if pool.can_restart(i):
+                    pool.start(i)
+                    live.add(i)
+                else:
+                    retired.add(i)
         while todo or any(held):
+            if todo and all(i in retired for i in range(n)):
+                raise JobError(f"no worker left for {len(todo)} job(s): every slot's worker "
+                               f"died and there is no room for a new one")
             for i in range(n):
-                if held[i] is None and todo:
+                if held[i] is None and todo and i not in retired:
                     job, tries = todo.popleft()
                     pool.give(i, job)
                     held[i] = (job, tries, time.monotonic())
@@ -122,6 +140,17 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
                 held[i] = None
                 if kind == BROKEN:
                     raise JobError(f"a worker could not start: {payload}")
+                if kind == LEFT:
+                    pool.kill(i)
+                    if pool.can_restart(i):
+                        pool.start(i)
+                    else:
+                        retired.add(i)
+                        live.discard(i)
+                    print(f"worker {i}: {payload}; its job runs again on another",
+                          file=sys.stderr, flush=True)
+                    todo.appendleft((job, tries))
+                    continue
                 if kind == UNBUILT:
                     unbuilt[i] += 1
                     if unbuilt[i] >= UNBUILT_LIMIT:

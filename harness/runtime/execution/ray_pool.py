@@ -1,17 +1,23 @@
 """`executor=ray`: the workers as Ray actors, each one simulator built once, on a local Ray
 the harness starts (bound to 127.0.0.1, usage stats and dashboard off) or on an existing
-cluster (`executor.address=ray://host:10001` or `auto`). The driver still writes the
-journal and MLflow alone; actors only return results. Ray is an optional extra
-(`pip install -e '.[ray]'`), imported only here.
+cluster (`executor.address=ray://host:10001`, `host:6379` or `auto`). On a cluster the
+workers fill its CPUs unless `executor.workers` says how many. The driver still writes the
+journal and MLflow alone; actors only return results. When a node leaves, the jobs its
+actors held are run again on the others (the scheduler's lost-job rule), and a slot the
+smaller cluster has no CPU for is retired instead of waiting for one. At the end the run's
+log says how many jobs each node ran. Ray is an optional extra (`pip install -e '.[ray]'`),
+imported only here.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+from collections import Counter
 from typing import Any
 
 from harness.runtime.execution.jobs import Job
-from harness.runtime.execution.pool import BROKEN, DIED, DONE, RAISED, Pool
+from harness.runtime.execution.pool import BROKEN, DIED, DONE, LEFT, RAISED, Pool
 from harness.runtime.execution.worker import Worker, WorkerSpec
 
 _ACTOR = None
@@ -34,6 +40,9 @@ def _actor_class():
             def close(self) -> None:
                 self.worker.close()
 
+            def node(self) -> str:
+                return ray.get_runtime_context().get_node_id()
+
         _ACTOR = RayWorker
     return _ACTOR
 
@@ -49,11 +58,42 @@ def start_ray(workers: int, address: str | None) -> bool:
         return False
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"  # never phone home
     if address:
-        ray.init(address=address, log_to_driver=False, logging_level="ERROR")
+        host = address.removeprefix("ray://").rpartition(":")[0]
+        if host in ("127.0.0.1", "localhost"):
+            _join_loopback_cluster(address)
+        else:
+            ray.init(address=address, log_to_driver=False, logging_level="ERROR")
     else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                 logging_level="ERROR", _node_ip_address="127.0.0.1")
+        # "local": a Ray of its own, never one found running here (ray start, a test's
+        # cluster), which a bare init would join
+        ray.init(address="local", num_cpus=workers, include_dashboard=False,
+                 log_to_driver=False, logging_level="ERROR", _node_ip_address="127.0.0.1")
     return True
+
+
+def _join_loopback_cluster(address: str) -> None:
+    """Join a cluster whose nodes are bound to 127.0.0.1. Ray rewrites a loopback address
+    to the machine's outward one before connecting (so that other machines could reach
+    it), where nothing of this cluster listens; its own switch for clusters without other
+    machines (ray_constants.ENABLE_RAY_CLUSTER, off on macOS and Windows) keeps it, and is
+    turned off for this one call. The driver's node is then the loopback one."""
+    import ray
+    from ray._private import ray_constants
+
+    before = ray_constants.ENABLE_RAY_CLUSTER
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(address=address, log_to_driver=False, logging_level="ERROR",
+                 _node_ip_address="127.0.0.1")
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = before
+
+
+def cluster_cpus() -> int:
+    """The CPUs of the cluster's live nodes."""
+    import ray
+
+    return int(ray.cluster_resources().get("CPU", 0))
 
 
 def stop_ray() -> None:
@@ -69,9 +109,34 @@ class RayPool(Pool):
         self.spec = spec
         self.actors: list[Any] = [None] * n
         self.refs: list[Any] = [None] * n
+        self.node_of: list[Any] = [None] * n  # each actor's node id (a ref until known)
+        self.jobs_per_node: Counter[str] = Counter()
 
     def start(self, i: int) -> None:
         self.actors[i] = _actor_class().remote(self.spec)
+        self.node_of[i] = self.actors[i].node.remote()
+
+    def can_restart(self, i: int) -> bool:
+        """A CPU for a new actor in slot i, beside the other live ones."""
+        others = sum(a is not None for j, a in enumerate(self.actors) if j != i)
+        return cluster_cpus() >= others + 1
+
+    def _node_left(self, i: int) -> bool:
+        """Whether worker i's node is no longer alive in the cluster (False if unknown)."""
+        import ray
+
+        try:
+            node = self._node(i, timeout=1)
+        except Exception:  # the actor died before it said where it ran
+            return False
+        return not any(n["NodeID"] == node and n["Alive"] for n in ray.nodes())
+
+    def _node(self, i: int, timeout: float | None = None) -> str:
+        import ray
+
+        if not isinstance(self.node_of[i], str):
+            self.node_of[i] = ray.get(self.node_of[i], timeout=timeout)
+        return self.node_of[i]
 
     def give(self, i: int, job: Job) -> None:
         self.refs[i] = self.actors[i].run.remote(job)
@@ -89,12 +154,17 @@ class RayPool(Pool):
             i = refs[ref.hex()]
             try:
                 out.append((i, DONE, ray.get(ref)))
+                self.jobs_per_node[self._node(i)] += 1
             except (RayActorError, WorkerCrashedError) as exc:
                 text = str(exc)
-                kind = BROKEN if "creation task" in text else DIED
-                out.append((i, kind, f"worker died ({type(exc).__name__}: "
-                                     f"{text.strip().splitlines()[0][:200]})"
-                            if kind == DIED else text))
+                reason = f"({type(exc).__name__}: {text.strip().splitlines()[0][:200]})"
+                if self._node_left(i):
+                    out.append((i, LEFT, f"worker lost with its node {self.node_of[i][:8]} "
+                                         f"{reason}"))
+                elif "creation task" in text:
+                    out.append((i, BROKEN, text))
+                else:
+                    out.append((i, DIED, f"worker died {reason}"))
             except RayTaskError as exc:
                 out.append((i, RAISED, str(exc)))
         return out
@@ -103,6 +173,7 @@ class RayPool(Pool):
         import ray
 
         ray.kill(self.actors[i], no_restart=True)
+        self.actors[i] = None
 
     def close(self, i: int) -> None:
         import ray
@@ -111,4 +182,12 @@ class RayPool(Pool):
             ray.get(self.actors[i].close.remote(), timeout=30)
         except Exception:  # a worker that cannot close is killed all the same
             pass
-        ray.kill(self.actors[i], no_restart=True)
+        self.kill(i)
+
+    def report(self) -> None:
+        """How many jobs each node ran (the run's log)."""
+        if self.jobs_per_node:
+            counts = ", ".join(f"{node[:8]} {n}" for node, n in
+                               sorted(self.jobs_per_node.items()))
+            print(f"ray: {sum(self.jobs_per_node.values())} jobs on "
+                  f"{len(self.jobs_per_node)} node(s): {counts}", file=sys.stderr, flush=True)
