@@ -8,7 +8,8 @@ PIP_FLAGS ?= --quiet --disable-pip-version-check
 install:
 	bash scripts/install-vulkan.sh
 	bash scripts/install-browser.sh
-	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test,rl,ray]'
+	bash scripts/install-postgres.sh
+	$(PYTHON) -m pip install $(PIP_FLAGS) -e '.[test,rl,ray,server]'
 	# robomimic's loader reads the demonstrations in a test; its own requirements
 	# (egl_probe, torchvision) are not needed for that and do not install here
 	$(PYTHON) -m pip install $(PIP_FLAGS) --no-deps robomimic==0.3.0

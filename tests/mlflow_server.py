@@ -19,14 +19,17 @@ def free_port() -> int:
 
 
 def serve(backend_uri: str, port: int, log: Path, artifacts: Path | None = None,
-          wait_s: float = 120.0) -> subprocess.Popen:
+          wait_s: float = 120.0, proxied: bool = False, workers: int = 1) -> subprocess.Popen:
     """The server, once its /health answers; its output goes to `log`. Job execution (the
     server's background job runner, for GenAI jobs) is off: the harness never uses it, and
-    its consumer processes cost ~4 s of each start."""
+    its consumer processes cost ~4 s of each start. `proxied`: the clients send their
+    artifacts through the server (`--artifacts-destination`), as a team's server is run,
+    instead of writing to the artifact root themselves."""
     cmd = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", backend_uri,
-           "--host", "127.0.0.1", "--port", str(port), "--workers", "1"]
+           "--host", "127.0.0.1", "--port", str(port), "--workers", str(workers)]
     if artifacts is not None:
-        cmd += ["--default-artifact-root", str(artifacts)]
+        cmd += ["--artifacts-destination" if proxied else "--default-artifact-root",
+                str(artifacts)]
     env = {**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"}
     with open(log, "a") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env,
