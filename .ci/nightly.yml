@@ -1,7 +1,8 @@
 # A working example of the nightly regression as a CI workflow (GitHub Actions syntax; copy
 # it to .github/workflows/ to enable it). The accepted baselines and the MLflow store live
 # in a cache keyed by branch, so each night compares with the runs accepted before it; a
-# regression fails the job (`harness nightly` exits 1) and its report is an artifact.
+# regression fails the job (`harness nightly` exits 1), so does a night too weak to tell
+# (UNDERPOWERED, exit 3), and its report is an artifact.
 name: nightly-regression
 on:
   schedule:

@@ -267,3 +267,54 @@ def test_a_session_refuses_a_bad_executor_before_starting_anything():
         executors.session("threads", BARE)
     with pytest.raises(ValueError, match="executor.workers must be >= 1, got -1"):
         executors.session("processes", BARE, workers=-1)
+
+
+DRIVER = """
+import sys
+from harness.runtime.execution import executors
+from tests.test_executors import BARE, Misbehaves
+for _ in executors.run("processes", BARE, [Misbehaves(0, "hang"), Misbehaves(1, "hang")],
+                       workers=2):
+    pass
+"""
+
+
+def test_workers_die_with_a_killed_driver(tmp_path):
+    """A driver killed mid-job (SIGKILL: no clean-up runs) leaves no worker running."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER], cwd=root,
+                              env={**os.environ, "PYTHONPATH": str(root)})
+
+    def workers() -> list[int]:
+        found = []
+        for proc in Path("/proc").iterdir():
+            try:
+                if proc.name.isdigit() and int((proc / "stat").read_text().split()[3]) \
+                        == driver.pid and b"spawn_main" in (proc / "cmdline").read_bytes():
+                    found.append(int(proc.name))
+            except OSError:
+                pass
+        return found
+
+    deadline = time.monotonic() + 120
+    while len(workers()) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    spawned = workers()
+    assert len(spawned) == 2
+    time.sleep(3)  # both are built and hanging in their jobs
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
+    deadline = time.monotonic() + 10
+    alive = spawned
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.1)
+        alive = [p for p in spawned if Path(f"/proc/{p}").exists()
+                 and (Path(f"/proc/{p}/stat").read_text().split()[2] != "Z")]
+    assert not alive, f"workers {alive} outlived their driver"

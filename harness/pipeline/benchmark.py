@@ -29,6 +29,7 @@ from typing import Any
 import yaml
 
 from harness.pipeline.plan import ConfigError
+from harness.runtime.execution.parent_death import die_with_parent
 from harness.runtime.records.numerics import PORTABLE_VARIABLE
 
 STATE = "benchmark.json"
@@ -144,12 +145,7 @@ def run_status(run_dir: Path) -> str:
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
     """The child's parent-death signal: a killed benchmark does not leave its run going
     (a second benchmark would otherwise resume a run that still writes)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
+    die_with_parent(signal.SIGTERM)
 
 
 def harness_run(overrides: list[str], log: Path, env: dict[str, str]) -> int:

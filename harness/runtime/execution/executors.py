@@ -21,6 +21,7 @@ from typing import Any
 
 from harness.kernel.registry import UnknownName
 from harness.runtime.execution.jobs import Job
+from harness.runtime.execution.parent_death import die_with_parent
 from harness.runtime.execution.pool import (
     BROKEN,
     DIED,
@@ -66,9 +67,10 @@ def _failure(exc: Exception) -> str:
     return f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"
 
 
-def _serve(spec: WorkerSpec, conn: Connection) -> None:
+def _serve(spec: WorkerSpec, conn: Connection, parent: int) -> None:
     """A worker process: build the worker once, then run each job the driver sends, each
-    answer a pool report (kind, payload)."""
+    answer a pool report (kind, payload). It dies with the driver, however that dies."""
+    die_with_parent(signal.SIGKILL, parent)
     try:
         worker = Worker(spec)
     except Exception as exc:  # nothing can run here: the driver stops with this
@@ -107,7 +109,8 @@ class ProcessPool(Pool):
 
     def start(self, i: int) -> None:
         conn, child = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_serve, args=(self.spec, child), daemon=True)
+        proc = self.ctx.Process(target=_serve, args=(self.spec, child, os.getpid()),
+                                daemon=True)
         proc.start()
         child.close()
         self.conns[i], self.procs[i], self.ready[i] = conn, proc, False
