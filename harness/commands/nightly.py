@@ -82,10 +82,11 @@ class NightlyConfig(StoreSettings, PairedTestSettings):
     power: float | None = None
     churn: float | None = None
 
-    def gate(self) -> Gate:
+    def gate(self, sim: str | None = None) -> Gate:
+        """The gate in `sim` (None: the default's): conf/nightly.yaml's, then these."""
         given = {k: getattr(self, k) for k in ("drop_task", "drop_pooled", "power", "churn")
                  if getattr(self, k) is not None}
-        return Gate.from_plan(nightly_plan(), given)
+        return Gate.from_plan(nightly_plan(), given, sim)
 
     def validate(self) -> None:
         super().validate()
@@ -106,7 +107,8 @@ class NightlyConfig(StoreSettings, PairedTestSettings):
                 raise UsageError(f"tasks {bad or self.tasks} are not in the nightly suites "
                                  f"{self.suites or plan['suites']}; valid: "
                                  f"{', '.join(sorted(known))}")
-        self.gate()
+        for sim in self.sims or plan["sims"]:
+            self.gate(sim)
 
 
 def cell_tasks(cfg: NightlyConfig, cell: Cell) -> list[str]:
@@ -166,7 +168,8 @@ def judge(row: dict[str, Any], cfg: NightlyConfig, base: dict, name: str) -> Non
 
 
 def run_nightly(cfg: NightlyConfig, echo=say) -> int:
-    plan, gate = nightly_plan(), cfg.gate()
+    plan = nightly_plan()
+    gates = {sim: cfg.gate(sim) for sim in cfg.sims or plan["sims"]}
     out = Path(cfg.output_dir)
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
     night_dir = out / "nightly" / stamp
@@ -181,6 +184,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
     for cell in cells:  # every run's config checked before the first one starts
         tasks = cell_tasks(cfg, cell)
         before = None if cfg.accept else accepted_records(cfg, accepted.get(cell.key))
+        gate = gates[cell.sim]
         episodes = cell_episodes(cfg, gate, cell, tasks, before)
         configs[cell.key] = compose(run_overrides(cfg, cell, tasks, episodes,
                                                   cell.run_name(stamp)))
@@ -223,7 +227,8 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
     status = EXIT_REGRESSED if failed else EXIT_UNDERPOWERED if underpowered else 0
     report = {"stamp": stamp, "wall_seconds": wall, "sims": cfg.sims or plan["sims"],
               "suites": cfg.suites or plan["suites"], "tasks": cfg.tasks,
-              "entries": cfg.entries or list(plan["entries"]), "gate": gate.__dict__,
+              "entries": cfg.entries or list(plan["entries"]),
+              "gates": {sim: g.__dict__ for sim, g in gates.items()},
               "alpha": cfg.alpha, "margin": cfg.margin, "overrides": cfg.overrides,
               "regressions": len(failed), "underpowered": len(underpowered),
               "exit_status": status, "results": results}
@@ -236,7 +241,8 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
                                       {"sims": report["sims"], "suites": report["suites"],
                                        "entries": report["entries"], "tasks": cfg.tasks,
                                        "overrides": cfg.overrides, "accept": cfg.accept,
-                                       **{f"gate.{k}": v for k, v in gate.__dict__.items()}})
+                                       **{f"gate.{sim}.{k}": v for sim, g in gates.items()
+                                          for k, v in g.__dict__.items()}})
     tracker.log_metrics(rid, {"regressions": float(len(failed)), "wall_seconds": wall,
                               "underpowered": float(len(underpowered)),
                               "cells": float(len(results)), "exit_status": float(status)})

@@ -13,22 +13,54 @@ gate:
   power: 0.8
   churn: 0.10
   budget_minutes: 20
+# The 20 minutes do not hold 15 points in every simulator (docs/design.md has the
+# figures): the two other simulators' reference and expert look for a 20-point drop.
+gate_by_sim:
+  maniskill: {drop_task: 0.20, drop_pooled: 0.10}
+  robosuite: {drop_task: 0.20, drop_pooled: 0.10}
 # An entry: the method, its episodes per task (`power`: sized by the gate; a number: fixed
 # by the budget; null: the suite's), the overrides that make its training nightly-sized,
-# and optionally the simulators it runs in (default: all).
+# and optionally the simulators and suites it runs in (default: all). The learned methods
+# run on the univtac tasks in PyBullet: their code is the same in every simulator, each
+# simulator's own code is checked by the reference and the expert there, and their
+# training is the night's dearest part.
 entries:
   reference: {method: reference, episodes: power}
   expert: {method: expert, episodes: power}
   vitar:
     method: vitar
     episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
     overrides: [method.training_episodes=3, method.branches.groups=6,
                 method.branches.held_out_groups=2, method.train.epochs=30]
-  act: {method: act, episodes: 5, overrides: [method.demos=4, method.steps=40]}
+  act:
+    method: act
+    episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
+    overrides: [method.demos=4, method.steps=40]
   act_tactile:
     method: act
     episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
     overrides: [method.tactile=true, method.demos=4, method.steps=40]
-  tactile_vla: {method: tactile_vla, episodes: 5, overrides: [method.demos=4, method.steps=40]}
-  ppo_option: {method: ppo_option, episodes: 5, overrides: [method.budget_steps=400]}
-  sac_residual: {method: sac_residual, episodes: 5, overrides: [method.budget_steps=400]}
+  tactile_vla:
+    method: tactile_vla
+    episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
+    overrides: [method.demos=4, method.steps=40]
+  ppo_option:
+    method: ppo_option
+    episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
+    overrides: [method.budget_steps=400]
+  sac_residual:
+    method: sac_residual
+    episodes: 5
+    sims: [pybullet]
+    suites: [univtac]
+    overrides: [method.budget_steps=400]

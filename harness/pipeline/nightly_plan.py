@@ -50,8 +50,12 @@ class Gate:
     budget_minutes: float = 20.0
 
     @staticmethod
-    def from_plan(plan: dict[str, Any], overrides: dict[str, float] | None = None) -> "Gate":
-        values = {**plan.get("gate", {}), **(overrides or {})}
+    def from_plan(plan: dict[str, Any], overrides: dict[str, float] | None = None,
+                  sim: str | None = None) -> "Gate":
+        """The plan's gate, with its settings for `sim` (gate_by_sim) and then `overrides`
+        (the command line's, for every simulator) over it."""
+        by_sim = plan.get("gate_by_sim", {}).get(sim, {}) if sim else {}
+        values = {**plan.get("gate", {}), **by_sim, **(overrides or {})}
         unknown = sorted(set(values) - set(Gate.__dataclass_fields__))
         if unknown:
             raise UsageError(f"unknown gate setting(s) {unknown}; valid: "
@@ -141,12 +145,13 @@ class Cell:
 def night_cells(plan: dict[str, Any], sims: list[str] | None, suites: list[str] | None,
                entries: list[str] | None) -> list[Cell]:
     """Every (sim, suite, entry) asked for, simulator by simulator; an entry limited to
-    some simulators (its `sims`) runs only in those."""
+    some simulators or suites (its `sims`, `suites`) runs only in those."""
     cells = []
     for sim in sims or plan["sims"]:
         for suite in suites or plan["suites"]:
             for entry in entries or list(plan["entries"]):
                 spec = plan["entries"][entry]
-                if sim in spec.get("sims", plan["sims"]):
+                if sim in spec.get("sims", plan["sims"]) and \
+                        suite in spec.get("suites", plan["suites"]):
                     cells.append(Cell(sim, suite, entry, spec))
     return cells

@@ -5,6 +5,14 @@ from __future__ import annotations
 SEEDS_SHOWN = 12  # changed episodes named per task; the rest are in report.json
 
 
+def _distinct(items) -> list:
+    out: list = []
+    for x in items:
+        if x not in out:
+            out.append(x)
+    return out
+
+
 def _points(drop: float | None) -> str:
     return "-" if drop is None else f"{100 * drop:.0f}"
 
@@ -16,8 +24,15 @@ def _changed(r: dict) -> str:
     return f"{len(overall['changed_seeds'])}/{overall['pairs']}"
 
 
+def _gate_line(sims: list[str], gate: dict) -> str:
+    return (f"{', '.join(sims)}: a drop of {100 * gate['drop_task']:.0f} points on one task, "
+            f"or {100 * gate['drop_pooled']:.0f} over a cell's tasks, found with "
+            f"{100 * gate['power']:.0f}% power, assuming {100 * gate['churn']:.0f}% churn.")
+
+
 def report_markdown(report: dict) -> str:
-    gate = report["gate"]
+    gates = report["gates"]
+    gate = next(iter(gates.values()))
     budget = gate["budget_minutes"] * 60
     within = "within" if report["wall_seconds"] <= budget else "OVER"
     rows = ["| simulator | suite | entry | episodes/task | finds: task / pooled pts | verdict "
@@ -34,12 +49,12 @@ def report_markdown(report: dict) -> str:
         f"failed, {report['underpowered']} underpowered; exit status "
         f"{report['exit_status']}. Overrides for every run: {report['overrides'] or 'none'}.",
         "",
-        f"The gate: a drop of {100 * gate['drop_task']:.0f} points on one task, or "
-        f"{100 * gate['drop_pooled']:.0f} over a cell's tasks, found with "
-        f"{100 * gate['power']:.0f}% power, assuming {100 * gate['churn']:.0f}% of episodes "
-        f"churn (change outcome either way) when the code changes (analysis/power.py). "
-        f"`finds` is the smallest drop, in points, that a cell's episodes find with that power "
-        f"(`-`: none); `changed` counts the episodes that differ from the accepted run's.",
+        "The gate (harness/conf/nightly.yaml, analysis/power.py; churn: the share of "
+        "episodes whose outcome flips either way when the code changes):", "",
+        *[f"- {_gate_line([s for s in gates if gates[s] == g], g)}"
+          for g in _distinct(gates.values())], "",
+        "`finds` is the smallest drop, in points, that a cell's episodes find with that power "
+        "(`-`: none); `changed` counts the episodes that differ from the accepted run's.",
         "", *rows]
     changed = [r for r in report["results"] if r.get("changed")]
     if changed:
