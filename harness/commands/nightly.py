@@ -34,6 +34,7 @@ A CI workflow doing the same: .ci/nightly.yml.
 from __future__ import annotations
 
 import json
+import os
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -167,6 +168,14 @@ def judge(row: dict[str, Any], cfg: NightlyConfig, base: dict, name: str) -> Non
                changed={t: r.changed_seeds for t, r in comparison.tasks.items() if r.changed})
 
 
+def save_accepted(path: Path, accepted: dict[str, Any]) -> None:
+    """accepted.json, replaced whole (a kill mid-write leaves the old one)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(accepted, indent=2, sort_keys=True))
+    os.replace(tmp, path)
+
+
 def run_nightly(cfg: NightlyConfig, echo=say) -> int:
     plan = nightly_plan()
     gates = {sim: cfg.gate(sim) for sim in cfg.sims or plan["sims"]}
@@ -208,6 +217,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
             if base is None or cfg.accept:
                 row["verdict"] = "NEW" if base is None else "ACCEPTED"
                 accepted[cell.key] = {"run": name, "accepted": stamp}
+                save_accepted(accepted_path, accepted)  # a night killed later keeps it
             else:
                 judge(row, cfg, base, name)
         except Exception as exc:  # noqa: BLE001 - one failed cell is reported; the night goes on
@@ -219,8 +229,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
         echo(f"nightly: {cell.key}: {row['verdict']}" + (" (identical)" if row.get("identical")
                                                          else ""))
     wall = time.perf_counter() - t_all
-    accepted_path.parent.mkdir(parents=True, exist_ok=True)
-    accepted_path.write_text(json.dumps(accepted, indent=2, sort_keys=True))
+    save_accepted(accepted_path, accepted)
 
     failed = [r for r in results if r["verdict"] in ("REGRESSED", "ERROR")]
     underpowered = [r for r in results if r["verdict"] == "UNDERPOWERED"]
