@@ -12,8 +12,10 @@ stated drops with its stated power (analysis/power.py):
 The churn assumed per task is the gate's `churn`, capped by what the accepted run's rate
 allows: a task the accepted run always (or never) succeeded on cannot churn more than
 2 x min(rate, 1 - rate) (the pool assumes the tasks' mean). So the expert, which succeeds
-almost always, needs fewer episodes than the reference (its least reliable task decides). A learned entry's episodes are
-fixed by the nightly's time budget; its report line says which drop it could have found.
+almost always, needs fewer episodes than the reference (its least reliable task decides).
+A learned entry's episodes are fixed by the nightly's time budget; its report line says
+which drop it could have found. The gate's settings may differ per simulator
+(conf/nightly.yaml's gate_by_sim).
 """
 
 from __future__ import annotations
