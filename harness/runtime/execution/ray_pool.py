@@ -121,15 +121,24 @@ class RayPool(Pool):
         others = sum(a is not None for j, a in enumerate(self.actors) if j != i)
         return cluster_cpus() >= others + 1
 
-    def _node_left(self, i: int) -> bool:
-        """Whether worker i's node is no longer alive in the cluster (False if unknown)."""
+    def _node_left(self, i: int, grace_s: float = 2.0) -> bool:
+        """Whether worker i's node is no longer alive in the cluster (False if unknown).
+        The cluster may learn of the node's death a moment after the driver learns of its
+        actor's: it is asked again for `grace_s` before the death counts as the job's."""
+        import time
+
         import ray
 
         try:
             node = self._node(i, timeout=1)
         except Exception:  # the actor died before it said where it ran
             return False
-        return not any(n["NodeID"] == node and n["Alive"] for n in ray.nodes())
+        deadline = time.monotonic() + grace_s
+        while any(n["NodeID"] == node and n["Alive"] for n in ray.nodes()):
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.2)
+        return True
 
     def _node(self, i: int, timeout: float | None = None) -> str:
         import ray
