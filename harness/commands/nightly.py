@@ -93,14 +93,13 @@ class NightlyConfig(StoreSettings, PairedTestSettings):
         super().validate()
         plan = nightly_plan()
         check_names(SIMS, self.sims or plan["sims"])
-        for kind, given, valid in (("suite", self.suites, suite_names()),
-                                   ("entr", self.entries, list(plan["entries"]))):
+        for (one, many), given, valid in ((("suite", "suites"), self.suites, suite_names()),
+                                          (("entry", "entries"), self.entries,
+                                           list(plan["entries"]))):
             bad = [x for x in (given or []) if x not in valid]
             if bad:
-                plural = ("ies" if kind == "entr" else "s") if len(bad) > 1 else (
-                    "y" if kind == "entr" else "")
-                raise UsageError(f"unknown nightly {kind}{plural} {bad}; valid: "
-                                 f"{', '.join(valid)}")
+                raise UsageError(f"unknown nightly {one if len(bad) == 1 else many} {bad}; "
+                                 f"valid: {', '.join(valid)}")
         if self.tasks is not None:
             known = {t for s in self.suites or plan["suites"] for t in load_suite(s).tasks}
             bad = [t for t in self.tasks if t not in known]
