@@ -130,3 +130,19 @@ def test_a_changed_night_with_too_few_episodes_is_underpowered_not_a_pass(tmp_pa
                   f"output_dir={out}", cwd=tmp_path)
     assert res.returncode == 3, res.stdout[-3000:] + res.stderr[-3000:]
     assert "| UNDERPOWERED |" in res.stdout and "1 underpowered; exit status 3" in res.stdout
+
+
+def test_the_night_is_estimated_by_last_nights_times(tmp_path):
+    from harness.commands.nightly import estimate_minutes, last_night_seconds
+
+    cells = night_cells(nightly_plan(), ["pybullet"], ["physical"], ["reference", "expert"])
+    assert last_night_seconds(tmp_path) == {} and estimate_minutes(cells, {}) is None
+    night = tmp_path / "20261224T000000"
+    night.mkdir()
+    night.joinpath("report.json").write_text(json.dumps({"results": [
+        {"sim": "pybullet", "suite": "physical", "entry": "reference", "seconds": 90.0},
+        {"sim": "pybullet", "suite": "physical", "entry": "expert", "seconds": 30.0}]}))
+    last = last_night_seconds(tmp_path)
+    assert estimate_minutes(cells, last) == pytest.approx(2.0)
+    more = night_cells(nightly_plan(), ["pybullet"], ["univtac"], ["reference"])
+    assert estimate_minutes(cells + more, last) is None  # a cell last night did not run

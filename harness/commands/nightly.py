@@ -167,6 +167,24 @@ def judge(row: dict[str, Any], cfg: NightlyConfig, base: dict, name: str) -> Non
                changed={t: r.changed_seeds for t, r in comparison.tasks.items() if r.changed})
 
 
+def last_night_seconds(nightly_dir: Path) -> dict[str, float]:
+    """Each cell's seconds in the newest night that wrote its report (key: sim/suite/entry);
+    {} when there is none."""
+    reports = sorted(nightly_dir.glob("*/report.json"))
+    if not reports:
+        return {}
+    last = json.loads(reports[-1].read_text())
+    return {f"{r['sim']}/{r.get('suite', '?')}/{r['entry']}": float(r["seconds"])
+            for r in last.get("results", [])}
+
+
+def estimate_minutes(cells: list[Cell], last: dict[str, float]) -> float | None:
+    """Tonight's minutes by last night's times, if last night ran every one of its cells."""
+    if not cells or any(c.key not in last for c in cells):
+        return None
+    return sum(last[c.key] for c in cells) / 60
+
+
 def save_accepted(path: Path, accepted: dict[str, Any]) -> None:
     """accepted.json, replaced whole (a kill mid-write leaves the old one)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -200,6 +218,12 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
         sizes[cell.key] = detectable(gate, run_plan.episodes, tasks, cfg.alpha, before)
         echo(f"nightly plan: {cell.key}: {run_plan.episodes} episodes x {len(tasks)} tasks "
              f"(finds {sizes[cell.key].describe()})")
+
+    estimate = estimate_minutes(cells, last_night_seconds(out / "nightly"))
+    budget = gates[cells[0].sim].budget_minutes
+    if estimate is not None:
+        echo(f"nightly plan: about {estimate:.0f} min by last night's times, against the "
+             f"{budget:.0f}-minute budget" + (" (OVER it)" if estimate > budget else ""))
 
     results = []
     t_all = time.perf_counter()
@@ -239,6 +263,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
               "gates": {sim: g.__dict__ for sim, g in gates.items()},
               "alpha": cfg.alpha, "margin": cfg.margin, "overrides": cfg.overrides,
               "regressions": len(failed), "underpowered": len(underpowered),
+              "estimated_minutes": estimate,
               "exit_status": status, "results": results}
     night_dir.mkdir(parents=True, exist_ok=True)
     (night_dir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True))
