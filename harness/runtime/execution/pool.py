@@ -106,14 +106,20 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
     retired: set[int] = set()  # slots whose worker died with no room for a new one
     own = running is None  # these workers are this batch's alone
     live = set() if running is None else running
+
+    def bring_up(i: int) -> None:
+        """A fresh worker in slot i, or the slot retired when there is no room for one."""
+        if pool.can_restart(i):
+            pool.start(i)
+            live.add(i)
+        else:
+            retired.add(i)
+            live.discard(i)
+
     try:
         for i in range(n):
             if i not in live:
-                if pool.can_restart(i):
-                    pool.start(i)
-                    live.add(i)
-                else:
-                    retired.add(i)
+                bring_up(i)
         while todo or any(held):
             if todo and all(i in retired for i in range(n)):
                 raise JobError(f"no worker left for {len(todo)} job(s): every slot's worker "
@@ -142,11 +148,7 @@ def drive(pool: Pool, jobs: Iterable[Job], workers: int, faults: Faults,
                     raise JobError(f"a worker could not start: {payload}")
                 if kind == LEFT:
                     pool.kill(i)
-                    if pool.can_restart(i):
-                        pool.start(i)
-                    else:
-                        retired.add(i)
-                        live.discard(i)
+                    bring_up(i)
                     print(f"worker {i}: {payload}; its job runs again on another",
                           file=sys.stderr, flush=True)
                     todo.appendleft((job, tries))
