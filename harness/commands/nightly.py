@@ -202,13 +202,14 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
     accepted_path = out / "nightly" / "accepted.json"
     accepted = json.loads(accepted_path.read_text()) if accepted_path.exists() else {}
 
-    cells = [c for c in night_cells(plan, cfg.sims, cfg.suites, cfg.entries)
-             if cell_tasks(cfg, c)]
+    asked = night_cells(plan, cfg.sims, cfg.suites, cfg.entries)
+    tasks_of = {c.key: cell_tasks(cfg, c) for c in asked}
+    cells = [c for c in asked if tasks_of[c.key]]
     if not cells:
         raise UsageError("no nightly cell has any of the tasks asked for")
     configs, sizes = {}, {}
     for cell in cells:  # every run's config checked before the first one starts
-        tasks = cell_tasks(cfg, cell)
+        tasks = tasks_of[cell.key]
         before = None if cfg.accept else accepted_records(cfg, accepted.get(cell.key))
         gate = gates[cell.sim]
         episodes = cell_episodes(cfg, gate, cell, tasks, before)
@@ -232,7 +233,7 @@ def run_nightly(cfg: NightlyConfig, echo=say) -> int:
         echo(f"nightly: {cell.key}")
         t0 = time.perf_counter()
         row: dict[str, Any] = {"sim": cell.sim, "suite": cell.suite, "entry": cell.entry,
-                               "run": name, "tasks": cell_tasks(cfg, cell),
+                               "run": name, "tasks": tasks_of[cell.key],
                                "detectable": sizes[cell.key].__dict__}
         try:
             gated(configs[cell.key], echo)
