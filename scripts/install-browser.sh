@@ -4,18 +4,11 @@
 # Idempotent; needs root (CI and sessions run as root), else it says what is missing and
 # the UI test is skipped.
 set -euo pipefail
+. "$(dirname "$0")/apt.sh"
 
 if command -v chromium >/dev/null 2>&1 && command -v chromedriver >/dev/null 2>&1; then
     exit 0
 fi
-if [ "$(id -u)" != 0 ]; then
-    echo "install-browser: not root, skipping: the MLflow UI test needs chromium and" \
-         "chromium-driver (apt install chromium chromium-driver as root)" >&2
-    exit 0
-fi
-export DEBIAN_FRONTEND=noninteractive
-if ! apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null; then
-    apt-get update -q >/dev/null
-    apt-get install -y -q --no-install-recommends chromium chromium-driver >/dev/null
-fi
+root_or_skip install-browser "the MLflow UI test needs chromium and chromium-driver (apt install chromium chromium-driver as root)"
+apt_install chromium chromium-driver
 chromium --version

@@ -4,18 +4,11 @@
 # own database in a temporary directory; nothing here starts a service. Idempotent; needs
 # root (CI and sessions run as root), else it says what is missing and the test is skipped.
 set -euo pipefail
+. "$(dirname "$0")/apt.sh"
 
 if ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then
     exit 0
 fi
-if [ "$(id -u)" != 0 ]; then
-    echo "install-postgres: not root, skipping: the tracking-server test needs Debian's" \
-         "postgresql (apt install postgresql as root)" >&2
-    exit 0
-fi
-export DEBIAN_FRONTEND=noninteractive
-if ! apt-get install -y -q --no-install-recommends postgresql >/dev/null; then
-    apt-get update -q >/dev/null
-    apt-get install -y -q --no-install-recommends postgresql >/dev/null
-fi
+root_or_skip install-postgres "the tracking-server test needs Debian's postgresql (apt install postgresql as root)"
+apt_install postgresql
 ls /usr/lib/postgresql/*/bin/initdb

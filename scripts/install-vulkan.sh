@@ -4,6 +4,7 @@
 # The backports source is derived from this machine's existing Debian apt source (its
 # mirror), never written in by hand. Idempotent; needs root (CI and sessions run as root).
 set -euo pipefail
+. "$(dirname "$0")/apt.sh"
 
 have_lavapipe() {
     ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 &&
@@ -13,11 +14,7 @@ have_lavapipe() {
 if have_lavapipe; then
     exit 0
 fi
-if [ "$(id -u)" != 0 ]; then
-    echo "install-vulkan: not root, skipping: sim=maniskill will not run until Mesa's" \
-         "lavapipe >= 24 is installed (run this script as root)" >&2
-    exit 0
-fi
+root_or_skip install-vulkan "sim=maniskill will not run until Mesa's lavapipe >= 24 is installed (run this script as root)"
 
 codename=$(. /etc/os-release && echo "${VERSION_CODENAME:-}")
 if [ -z "$codename" ]; then
