@@ -110,7 +110,9 @@ class PairedResult:
     p_value: float
     progress_difference: float = 0.0  # mean over the pairs of B's progress - A's
     progress_p_value: float = 1.0
-    changed_seeds: list[int] = field(default_factory=list)  # pairs that are not the same episode
+    # the pairs that are not the same episode: their seeds; pooled over tasks, "task:seed"
+    # (every task starts from the same seeds, so a bare seed would name several episodes)
+    changed_seeds: list[int | str] = field(default_factory=list)
     p_adjusted: float = 1.0
     progress_p_adjusted: float = 1.0
     verdict: str = "UNDERPOWERED"
@@ -223,6 +225,7 @@ def compare_records(a: Mapping[str, Iterable[EpisodeRecord]],
     for t in shared:
         tasks[t].verdict = verdict(tasks[t], alpha, margin)
     overall = paired_result(pooled)
+    overall.changed_seeds = [f"{t}:{s}" for t in shared for s in tasks[t].changed_seeds]
     _adjust([overall], alpha)
     overall.verdict = ("REGRESSED" if any(r.verdict == "REGRESSED" for r in tasks.values())
                        else verdict(overall, alpha, margin))

@@ -79,6 +79,10 @@ def test_a_clear_drop_regresses_after_holm_and_a_clear_gain_improves():
     assert adjusted[0] == pytest.approx(6 * p[0])
     assert c.overall.verdict == "REGRESSED" and c.regressed  # any task's regression is one
     assert c.tasks["t1"].changed_seeds == list(range(12)) and c.tasks["t3"].changed == 0
+    # pooled, each changed episode is named by its task (the tasks share their seeds)
+    assert c.overall.changed == sum(r.changed for r in c.tasks.values())
+    assert c.overall.changed_seeds[:2] == ["t1:0", "t1:1"]
+    assert len(set(c.overall.changed_seeds)) == c.overall.changed
 
 
 def test_progress_finds_a_drop_that_success_does_not():
