@@ -43,3 +43,18 @@ def test_cells_and_tables_put_the_port_beside_the_paper():
     assert list(rl.shown.index) == ["PPO-option (not run here)", "SAC-residual (not run here)",
                                     "Full ViTaR (not run here)"]
     assert rl.shown.iloc[2]["Avg. (%)"] == "- (61.3%)"
+
+
+def test_a_variant_run_name_passes_whole_in_a_list_of_runs():
+    # a variant with two settings is 'preset=small,tactile=True'; its folder name must
+    # stay one item of stores=[...] (and not be read as a sweep when alone)
+    from harness.commandline.compose import compose_command
+    from harness.commands.report import ReportConfig
+    from harness.pipeline.state import default_run_name
+
+    cfg = {"suite": {"name": "univtac"}, "method": {"name": "act"}, "sim": {"name": "pybullet"},
+           "variant": "preset=small,tactile=True", "seed": 0}
+    name = default_run_name(cfg)
+    assert "," not in name and "preset=small+tactile=True" in name
+    assert compose_command(ReportConfig, [f"stores=[{name},other]"], "report")["stores"] \
+        == [name, "other"]

@@ -15,7 +15,10 @@ from harness.pipeline.plan import ConfigError
 def default_run_name(cfg: dict[str, Any], shard: tuple[int, int] | None = None) -> str:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
     base = cfg.get("base", {}).get("name", "scripted")
-    return (f"{cfg['suite']['name']}__{cfg['method']['name']}__{cfg['variant']}__"
+    # a variant names its settings 'a=1,b=2'; in a folder name a comma would split the
+    # name wherever it is passed in a list (runs=[...]) or alone (Hydra reads a sweep)
+    variant = str(cfg["variant"]).replace(",", "+")
+    return (f"{cfg['suite']['name']}__{cfg['method']['name']}__{variant}__"
             f"{cfg['sim']['name']}__{cfg['seed']}__"
             + ("" if base == "scripted" else f"over-{base}__") + stamp
             + (f"__shard{shard[0]}of{shard[1]}" if shard else ""))
