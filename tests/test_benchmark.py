@@ -78,6 +78,28 @@ def test_report_refuses_a_dirty_tree(tmp_path):
         write_benchmark_report("bench", "c" * 40, runs, tmp_path / "r.md")
 
 
+def test_a_published_page_does_not_make_the_tree_dirty_but_a_code_change_does(tmp_path):
+    # a benchmark rewrites docs/results/ pages while its later runs still start: those
+    # must keep the clean commit; a change to code must not
+    from harness.runtime.records.tracking import git_commit
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    (tmp_path / "docs" / "results" / "page.md").write_text("old\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "c")
+    head = git_commit(tmp_path)
+    assert len(head) == 40
+    (tmp_path / "docs" / "results" / "page.md").write_text("new\n")
+    assert git_commit(tmp_path) == head
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == head + "-dirty"
+
+
 def test_a_benchmark_started_at_one_commit_refuses_another(tmp_path):
     BenchmarkState.open(tmp_path, "b", "1" * 40, allow_mixed=False)
     with pytest.raises(ConfigError, match="was started at commit 1111111111"):

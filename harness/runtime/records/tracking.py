@@ -43,12 +43,20 @@ def method_runs(client, experiment_ids: list[str], filter_string: str = "") -> l
             and "method" in r.data.tags]
 
 
-def git_commit() -> str:
-    root = Path(__file__).resolve().parents[2]
+# What the commands publish (docs/results/, docs/nightly.md): a change there cannot change an
+# episode, and a benchmark rewrites those pages while its later runs still start
+OUTPUTS = "docs"
+
+
+def git_commit(root: Path | None = None) -> str:
+    """HEAD of the tree the harness runs from, '-dirty' when a tracked file outside OUTPUTS
+    has uncommitted changes; 'unknown' outside git."""
+    root = root or Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
                              text=True, timeout=10, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", f":(exclude){OUTPUTS}"],
                                cwd=root, capture_output=True, text=True, timeout=10).stdout
         return out.stdout.strip() + ("-dirty" if dirty.strip() else "")
     except (OSError, subprocess.SubprocessError):
