@@ -84,3 +84,48 @@ def test_resume_refuses_changes_to_what_is_run(tmp_path):
     assert res.returncode == 2 and "cannot change: method" in res.stderr
     missing = harness("run", "resume=nope", f"output_dir={out}", cwd=tmp_path)
     assert missing.returncode == 2 and "runs under" in missing.stderr and "r" in missing.stderr
+
+
+TRAINING = ["method=act", "method.demos=2", "method.steps=100", "tasks=[lift_can,insert_tube]",
+            "episodes=1", "executor=serial", "progress_bar=false", "videos=0"]
+
+
+def test_a_run_killed_in_training_keeps_the_tasks_it_trained(tmp_path):
+    # ACT trains one task per job: a kill after the first task's training loses only the
+    # second's, and the resumed run equals an uninterrupted one, tracked once
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *TRAINING,
+                             f"output_dir={out}", "run_name=killed"], cwd=tmp_path, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kept = out / "killed" / "train" / "jobs"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None \
+            and not (kept.exists() and list(kept.glob("*.pkl"))):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(list(kept.glob("*.pkl"))) == 1, "the kill came after both tasks had trained"
+    assert not (out / "killed" / "train" / "report.json").exists()
+
+    resumed = harness("run", "resume=killed", f"output_dir={out}", cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "1 of 2 finished before the run was stopped, kept" in resumed.stdout
+    clean = harness("run", *TRAINING, f"output_dir={out}", "run_name=clean", cwd=tmp_path)
+    assert clean.returncode == 0, clean.stderr
+    assert _episodes(out / "killed" / "journal.jsonl") == _episodes(out / "clean" /
+                                                                   "journal.jsonl")
+    a = json.loads((out / "killed" / "summary.json").read_text())
+    assert a["training_cost"]["reused_training_jobs"] == 1
+    assert "reused_training_jobs" not in json.loads(
+        (out / "clean" / "summary.json").read_text())["training_cost"]
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{out / 'mlflow.db'}")
+    parent = a["mlflow"]["parent_run_id"]
+    names = [v.name for v in client.search_model_versions(f"run_id = '{parent}'")]
+    assert sorted(names) == ["act.demos-2-steps-100.insert_tube",  # each once, though the
+                             "act.demos-2-steps-100.lift_can"]     # kept one came twice
+    for task in ("lift_can", "insert_tube"):  # a curve point per 50 of the 100 steps
+        assert len(client.get_metric_history(parent, f"train/{task}/loss")) == 2, task

@@ -105,9 +105,11 @@ def _paired(runs: list[BenchRun], focus: str, other: str, task: str | None):
 
 def cost_row(run: BenchRun) -> dict[str, float]:
     """A run's cost; nan where it is not known (demonstrations recorded before their steps
-    were counted: training_cost's sim_steps is null)."""
+    were counted: training_cost's sim_steps is null; the training wall time of a run resumed
+    mid-training, which leaves out the jobs an earlier session trained)."""
     c = run.summary.get("training_cost", {})
     timing = run.summary.get("timing", {})
+    train_wall = timing.get("collection_s", 0.0) + timing.get("training_s", 0.0)
 
     def count(key: str) -> float:
         value = c.get(key, 0)
@@ -116,7 +118,7 @@ def cost_row(run: BenchRun) -> dict[str, float]:
     return {"sim_steps": count("sim_steps"), "restores": count("restores"),
             "demos": count("demos"), "demo_steps": count("demo_steps"),
             "gradient_steps": count("gradient_steps"),
-            "train_wall_s": timing.get("collection_s", 0.0) + timing.get("training_s", 0.0),
+            "train_wall_s": float("nan") if c.get("reused_training_jobs") else train_wall,
             "eval_wall_s": timing.get("evaluation_s", 0.0)}
 
 
@@ -191,7 +193,8 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
               "find its decision points, the base's rollouts for the dictionary, RL's "
               "environment steps), counted at the simulator; restores: state restores "
               "(ViTaR's branches). Wall: collection and training on this machine's 2 cores "
-              "(evaluation beside it).", "",
+              "(evaluation beside it); n/a where not known (a run resumed mid-training "
+              "leaves out what the stopped session trained).", "",
               "| entry | simulator steps | restores | demos | demo steps | gradient steps | "
               "train wall s | eval wall s |", "|---|---|---|---|---|---|---|---|"]
     for e in order:

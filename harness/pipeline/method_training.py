@@ -4,6 +4,7 @@ worker through its config. A resumed run (or a trial session) reuses what was tr
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from dataclasses import replace
@@ -11,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.kernel.catalog import METHODS
+from harness.pipeline.kept_jobs import KeptJobs
 from harness.pipeline.plan import Plan
 from harness.runtime.episode.method_api import TrainContext
 from harness.runtime.episode.protocol import seed_use
@@ -47,11 +49,18 @@ def _register(tracker: Tracker, parent: str, tags: dict[str, str], echo):
     return register
 
 
-def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar: bool, echo):
+def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar: bool, echo,
+                  kept: KeptJobs, reused: list[int]):
     """A batch of a method's training jobs on the training phase's workers, with their
-    progress in the log."""
-    return tracked(workers.run(jobs), f"training {plan.worker.method}: {job_label(jobs)}",
-                   len(jobs), "jobs", bar=bar, echo=echo)
+    progress in the log; the kept results of jobs a killed session finished come first,
+    and `reused` counts them."""
+    label = f"training {plan.worker.method}: {job_label(jobs)}"
+    done, todo = kept.split(jobs)
+    if done:
+        echo(f"{label}: {len(done)} of {len(jobs)} finished before the run was stopped, kept")
+        reused.append(len(done))
+    return tracked(itertools.chain(done, kept.run(todo, workers.run)), label, len(jobs),
+                   "jobs", bar=bar, echo=echo)
 
 
 def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker: Tracker,
@@ -71,11 +80,13 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         bar = cfg.get("progress_bar", True)
         # one set of workers for every batch the method hands over (dozens for ViTaR)
         session = plan.session(rollouts)
+        kept, reused = KeptJobs(run_dir / "train" / "jobs"), []
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=training_seed(cfg),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo),
+            run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo, kept,
+                                           reused),
             workers=session.workers,
             base=plan.worker.base, base_config=plan.worker.base_config,
             realism=plan.worker.realism,
@@ -91,6 +102,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         finally:
             session.close()
         report = {"updates": updates, "report": getattr(method, "report", {})}
+        if reused:  # this session's wall time leaves out what an earlier one trained
+            report["report"].setdefault("cost", {})["reused_training_jobs"] = sum(reused)
         done.parent.mkdir(parents=True, exist_ok=True)
         done.write_text(json.dumps(report, indent=2, default=float))
         tracker.client.log_artifact(parent, str(done))

@@ -39,6 +39,7 @@ class TrainJob(Job):
     """One task's policy trained on a worker: its weights (bytes), curves and seconds."""
 
     label: ClassVar[str] = "one task's imitation training"
+    kept: ClassVar[bool] = True  # a task's whole training: a resumed run reuses it
 
     kind: str
     config: dict[str, Any]

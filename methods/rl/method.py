@@ -60,6 +60,7 @@ class RLTrainJob(Job):
     .zip bytes), its curves, the steps spent, the training episodes and the seconds."""
 
     label: ClassVar[str] = "one task's RL training"
+    kept: ClassVar[bool] = True  # a task's whole training: a resumed run reuses it
 
     method: str  # a registered RL baseline: its action mapping and model builder
     config: dict[str, Any]

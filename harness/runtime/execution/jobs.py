@@ -67,6 +67,9 @@ class Job(ABC):
     # What its episodes are for (harness.runtime.episode.protocol.seed_use): a job that is
     # not an evaluation may not start an episode on an evaluation seed.
     seed_use: ClassVar[str] = "training"
+    # Kept in the run folder as it finishes (harness.pipeline.kept_jobs), for a training
+    # job whose loss a kill would make costly: a resumed run takes its result instead
+    kept: ClassVar[bool] = False
 
     @abstractmethod
     def run(self, ctx: WorkerContext) -> Any: ...

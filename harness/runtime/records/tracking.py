@@ -252,8 +252,12 @@ class Tracker:
             if "RESOURCE_ALREADY_EXISTS" not in str(exc.error_code):
                 raise
         run = client.get_run(run_id)
-        version = client.create_model_version(name, f"{run.info.artifact_uri}/{artifact_path}",
-                                              run_id=run_id, tags=tags)
+        source = f"{run.info.artifact_uri}/{artifact_path}"
+        # once per run and model: a resumed run hands over models registered before its kill
+        for v in client.search_model_versions(f"name = '{name}' and run_id = '{run_id}'"):
+            if v.source == source:
+                return str(v.version)
+        version = client.create_model_version(name, source, run_id=run_id, tags=tags)
         return str(version.version)
 
     def log_dataset(self, run_id: str, path: Path, name: str, digest: str) -> None:
@@ -273,11 +277,25 @@ class Tracker:
                                                                "training")])])
         self.log_path(run_id, path, "datasets")
 
+    def _logged_before(self, run_id: str, name: str) -> bool:
+        """Whether the run has metric `name` already: a resumed run's training hands over
+        the curves of jobs an earlier session finished (and logged) again. False when that
+        cannot be asked (an offline run, a server that is down)."""
+        if run_id.startswith("offline-") or getattr(self.client, "offline", False):
+            return False
+        try:
+            return bool(self.client.get_metric_history(run_id, name))
+        except Exception:
+            return False
+
     def log_curve(self, run_id: str, name: str, values: list[float]) -> None:
-        """A training curve in one batch: value k at step k."""
+        """A training curve in one batch: value k at step k; once per run and name."""
         import time
 
         from mlflow.entities import Metric
+
+        if self._logged_before(run_id, name):
+            return
 
         now = int(time.time() * 1000)
         self._send(run_id, [Metric(name, float(v), now, k) for k, v in enumerate(values)])
