@@ -77,23 +77,32 @@ pages:
   trials:
     command: [harness, trials, "methods=[reference,vitar]", "output_dir={output_dir}/trials",
               publish=docs/results/trials.md]
-  # the imitation baselines' learning curves on held-out training seeds: what set `steps`
+  # the imitation baselines' learning curves on held-out training seeds: what set `steps`.
+  # The 3000-step point is the univtac table's own training seed 0 (its models, not a
+  # second training of the same ones): the curve describes the models in the table.
   learning_curve_act:
+    after: [univtac_pybullet]
     command: [python, -m, benchmarks.learning, --curve, "500", "1000", "3000", --methods, act,
               --tasks, lift_bottle, pull_out_key, lift_can, put_bottle, insert_HDMI,
               insert_tube, grasp_classify, --episodes, "40", --cache, "{output_dir}/curve",
+              --trained, "act:3000={output_dir}/univtac_pybullet__pybullet__act__t0/train",
               --publish, docs/results/learning_curve_act.md]
   learning_curve_act_tactile:
+    after: [univtac_pybullet]
     command: [python, -m, benchmarks.learning, --curve, "500", "1000", "3000", --methods, act,
               --settings, tactile=true, --tasks, lift_bottle, pull_out_key, lift_can,
               put_bottle, insert_HDMI, insert_tube, grasp_classify, --episodes, "40",
-              --cache, "{output_dir}/curve", --publish,
-              docs/results/learning_curve_act_tactile.md]
+              --cache, "{output_dir}/curve", --trained,
+              "act:3000={output_dir}/univtac_pybullet__pybullet__act_tactile__t0/train",
+              --publish, docs/results/learning_curve_act_tactile.md]
   learning_curve_tactile_vla:
+    after: [univtac_pybullet]
     command: [python, -m, benchmarks.learning, --curve, "500", "1000", "3000", --methods,
               tactile_vla, --tasks, lift_bottle, pull_out_key, lift_can, put_bottle,
               insert_HDMI, insert_tube, grasp_classify, --episodes, "40", --cache,
-              "{output_dir}/curve", --publish, docs/results/learning_curve_tactile_vla.md]
+              "{output_dir}/curve", --trained,
+              "tactile_vla:3000={output_dir}/univtac_pybullet__pybullet__tactile_vla__t0/train",
+              --publish, docs/results/learning_curve_tactile_vla.md]
   rl_learning:
     command: [python, -m, benchmarks.rl_learning, --tasks, lift_can, lift_bottle, --episodes,
               "100", --json, "{output_dir}/rl_learning.json", --publish,
