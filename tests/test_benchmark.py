@@ -55,6 +55,21 @@ def test_cells_run_the_reference_first_then_seed_by_seed():
     assert cells[1].run_name("b") == "b__pybullet__vitar__t4"
 
 
+def test_the_time_left_comes_from_each_entrys_finished_runs(tmp_path):
+    from harness.pipeline.benchmark import time_left
+
+    entries = benchmark_plan()["entries"]
+    cells = plan_cells("univtac", ["pybullet"], {"reference": 1, "vitar": 3, "act": 2}, None,
+                       entries)  # reference, vitar t0, act t0, vitar t1, act t1, vitar t2
+    state = BenchmarkState.open(tmp_path, "b", "1" * 40, allow_mixed=False)
+    state.record(cells[0], "r", status="finished", seconds=90.0)
+    state.record(cells[1], "v0", status="finished", seconds=400.0)
+    state.record(cells[2], "a0", status="failed", seconds=50.0)  # a failure says nothing
+    assert time_left(state, cells[2:]) == (800.0, 2)  # vitar t1, t2; act t0, t1 unknown
+    state.record(cells[3], "v1", status="finished", seconds=500.0)
+    assert time_left(state, cells[4:]) == (450.0, 1)
+
+
 def test_report_refuses_runs_of_several_commits_unless_allowed(tmp_path):
     runs = [fake_run(tmp_path, "vitar", 0, "a" * 40, {"lift_can": 0.9, "put_bottle": 0.5}),
             fake_run(tmp_path, "vitar", 1, "a" * 40, {"lift_can": 0.8, "put_bottle": 0.6}),

@@ -31,6 +31,7 @@ import yaml
 from harness.pipeline.plan import ConfigError
 from harness.runtime.execution.parent_death import die_with_parent
 from harness.runtime.records.numerics import PORTABLE_VARIABLE
+from harness.runtime.records.progress import duration
 
 STATE = "benchmark.json"
 
@@ -172,6 +173,18 @@ def child(command: list[str], log: Path, env: dict[str, str]) -> int:
             raise
 
 
+def time_left(state: BenchmarkState, cells: list[Cell]) -> tuple[float, int]:
+    """(the seconds `cells` should take, by the mean time of each one's entry's finished
+    runs in this simulator; how many have no such run yet and are not counted)."""
+    seconds: dict[tuple[str, str], list[float]] = {}
+    for record in state.cells.values():
+        if record.get("status") == "finished" and "cell" in record and "seconds" in record:
+            c = record["cell"]
+            seconds.setdefault((c["sim"], c["entry"]), []).append(record["seconds"])
+    known = [seconds.get((c.sim, c.entry)) for c in cells]
+    return (sum(sum(s) / len(s) for s in known if s), sum(1 for s in known if not s))
+
+
 def run_cells(state: BenchmarkState, cells: list[Cell], output_dir: Path, common: list[str],
               env: dict[str, str], echo) -> list[dict[str, Any]]:
     """Each cell's run, kept, resumed or started; the outcomes in cell order. `env` is the
@@ -198,8 +211,11 @@ def run_cells(state: BenchmarkState, cells: list[Cell], output_dir: Path, common
                          f"run_name={name}", f"benchmark={state.name}",
                          f"output_dir={output_dir}", "progress_bar=false", portable,
                          *common]
+        left, unknown = time_left(state, cells[i - 1:])
         echo(f"benchmark: {label}: {'resuming' if status == 'unfinished' else 'starting'} "
-             f"{name}")
+             f"{name}; the rest should take about {duration(left)} by each entry's finished "
+             f"runs" + (f" ({unknown} run(s) of entries with none not counted)" if unknown
+                        else ""))
         attempts = state.cells.get(cell.key, {}).get("attempts", 0) + 1
         state.record(cell, name, status="running", attempts=attempts)
         t0 = time.perf_counter()

@@ -21,7 +21,8 @@ def say(message: str) -> None:
     print(message, flush=True)
 
 
-def _duration(seconds: float) -> str:
+def duration(seconds: float) -> str:
+    """A time for a progress line: seconds, minutes or hours."""
     if seconds < 90:
         return f"{seconds:.0f} s"
     if seconds < 5400:
@@ -68,9 +69,9 @@ class Progress:
         left = (self.total - self.done) / rate if rate > 0 else float("nan")
         pct = 100.0 * self.done / self.total if self.total else 100.0
         text = (f"{self.label}: {self.done}/{self.total} {self.unit} ({pct:.0f}%), "
-                f"{_duration(elapsed)} elapsed")
+                f"{duration(elapsed)} elapsed")
         if self.done < self.total and rate > 0:
-            text += f", about {_duration(left)} left"
+            text += f", about {duration(left)} left"
         if self.detail is not None:
             text += f"; {self.detail()}"
         return text
