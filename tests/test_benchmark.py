@@ -165,6 +165,25 @@ def test_bad_benchmark_settings_name_the_value(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
+def test_only_the_whole_table_publishes_to_its_page():
+    # a part of a table (a smoke, some entries) must not overwrite the table's page
+    from harness.commands.benchmark import BenchmarkConfig, _table_page
+
+    said: list[str] = []
+    whole = BenchmarkConfig(table="univtac_pybullet")
+    assert _table_page(whole, said.append) == "docs/results/univtac_pybullet.md"
+    assert _table_page(BenchmarkConfig(table="univtac_pybullet", name="univtac_pybullet"),
+                       said.append) == "docs/results/univtac_pybullet.md"
+    assert not said
+    for part in ({"methods": ["act"]}, {"seeds": [0]}, {"overrides": ["protocol=smoke"]},
+                 {"name": "smoke"}):
+        assert _table_page(BenchmarkConfig(table="univtac_pybullet", **part),
+                           said.append) is None
+    assert len(said) == 4 and "not published to docs/results/univtac_pybullet.md" in said[0]
+    assert "methods=['act']" in said[0]
+    assert _table_page(BenchmarkConfig(), said.append) is None
+
+
 @pytest.mark.slow
 def test_a_killed_benchmark_resumes_without_redoing_a_finished_run(tmp_path):
     out = tmp_path / "runs"

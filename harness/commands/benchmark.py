@@ -14,8 +14,9 @@ commits (a benchmark started at another commit, or a dirty tree) unless allow_mi
 At the end it writes its report (analysis.benchmark_report): per task the mean over seeds
 and its spread, the interquartile mean over task x seed with stratified bootstrap
 intervals, the probability that ViTaR beats each method, the paired test per task pooled
-over seeds and the cost of training on one scale, published where the table says. Exit
-status 1 if a run failed.
+over seeds and the cost of training on one scale, published where the table says (the
+whole table only: a part of it, such as a smoke with overrides=, is not). Exit status 1 if
+a run failed.
 
 `pages=[...]` makes the other pages of docs/results/ instead, each by the command that
 measures it (conf/benchmark.yaml's `pages`), once the tables it reads have finished.
@@ -129,6 +130,24 @@ def _locked(folder: Path, name: str) -> Path:
     return lock
 
 
+def _table_page(cfg: BenchmarkConfig, echo) -> str | None:
+    """The table's page in docs/results/, for the table as it stands only: a part of it
+    (some entries or seeds, other overrides, another name) would overwrite the table's
+    page with something else."""
+    if cfg.table is None:
+        return None
+    page = benchmark_plan()["tables"][cfg.table].get("publish")
+    parts = [f"{k}={v}" for k, v in (("methods", cfg.methods), ("seeds", cfg.seeds),
+                                     ("overrides", cfg.overrides or None),
+                                     ("name", cfg.name if cfg.name != cfg.table else None))
+             if v is not None]
+    if page and parts:
+        echo(f"not published to {page}: this is a part of table {cfg.table} "
+             f"({', '.join(parts)}); publish=<path> publishes it elsewhere")
+        return None
+    return page
+
+
 def make_pages(cfg: BenchmarkConfig, echo) -> int:
     specs = benchmark_plan()["pages"]
     wanted = list(specs) if "all" in (cfg.pages or []) else list(cfg.pages or [])
@@ -176,8 +195,7 @@ def run_benchmark(cfg: BenchmarkConfig, echo=say) -> int:
         page = write_benchmark_report(name, state.commit, runs, folder / "report.md",
                                       cfg.allow_mixed, focus)
         echo(page.read_text())
-        publish_to = cfg.publish or (benchmark_plan()["tables"][cfg.table].get("publish")
-                                     if cfg.table else None)
+        publish_to = cfg.publish or _table_page(cfg, echo)
         if publish_to:
             published = write_benchmark_report(name, state.commit, runs, Path(publish_to),
                                                cfg.allow_mixed, focus)
