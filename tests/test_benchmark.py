@@ -87,6 +87,28 @@ def test_report_refuses_runs_of_several_commits_unless_allowed(tmp_path):
     assert data["sims"]["pybullet"]["entries"]["vitar"]["cost"]["sim_steps"] == 1500
 
 
+def test_wall_times_come_from_runs_that_had_the_machine_to_themselves(tmp_path):
+    runs = [fake_run(tmp_path, "vitar", s, "a" * 40, {"lift_can": 0.5, "put_bottle": 0.5})
+            for s in (0, 1)]
+    runs += [fake_run(tmp_path, "act", 0, "a" * 40, {"lift_can": 0.4, "put_bottle": 0.3})]
+
+    def load(folder, wall, is_shared):
+        summary = json.loads((folder / "summary.json").read_text())
+        summary["timing"]["training_s"] = wall
+        summary["machine_load"] = {"mean": 4.0 if is_shared else 2.1, "shared": is_shared}
+        (folder / "summary.json").write_text(json.dumps(summary))
+
+    load(runs[0], 100.0, False)
+    load(runs[1], 300.0, True)  # vitar's second seed ran beside other work
+    load(runs[2], 500.0, True)  # act's only seed too
+    text = write_benchmark_report("bench", "a" * 40, runs, tmp_path / "r.md").read_text()
+    cost = {line.split(" | ")[0]: line for line in text.splitlines()
+            if line.startswith(("| vitar |", "| act |")) and line.count("|") == 9}
+    assert "| 100 | 2 |" in cost["| vitar"] and "†" not in cost["| vitar"]
+    assert "| 500 † | 2 † |" in cost["| act"]
+    assert "†: every run of the entry shared the machine" in text
+
+
 def test_report_refuses_a_dirty_tree(tmp_path):
     runs = [fake_run(tmp_path, "vitar", 0, "c" * 40 + "-dirty", {"lift_can": 1, "put_bottle": 1})]
     with pytest.raises(ConfigError, match="dirty tree"):

@@ -29,6 +29,7 @@ from harness.commandline.publish import publish
 from harness.kernel.types import EpisodeRecord
 from harness.pipeline.plan import ConfigError
 from harness.runtime.records.journal import Journal
+from harness.runtime.records.machine_load import SHARED_ABOVE
 
 FOCUS = "vitar"  # the entry the report compares every other one with, unless told
 
@@ -193,17 +194,41 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
               "find its decision points, the base's rollouts for the dictionary, RL's "
               "environment steps), counted at the simulator; restores: state restores "
               "(ViTaR's branches). Wall: collection and training on this machine's 2 cores "
-              "(evaluation beside it); n/a where not known (a run resumed mid-training "
-              "leaves out what the stopped session trained).", "",
+              "(evaluation beside it), from the seeds that had the machine to themselves; "
+              "n/a where not known (a run resumed mid-training leaves out what the stopped "
+              "session trained).", "",
               "| entry | simulator steps | restores | demos | demo steps | gradient steps | "
               "train wall s | eval wall s |", "|---|---|---|---|---|---|---|---|"]
+    marked = False
     for e in order:
-        rows = [cost_row(r) for r in runs if r.entry == e]
+        mine = [r for r in runs if r.entry == e]
+        rows = [cost_row(r) for r in mine]
         m = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-        lines.append(f"| {e} | " + " | ".join("n/a" if np.isnan(v) else f"{v:,.0f}"
-                                              for v in m.values()) + " |")
-        data["entries"][e]["cost"] = m
+        # wall times from the runs that had the machine to themselves, where there are any
+        alone = [row for row, r in zip(rows, mine) if not was_shared(r)]
+        for k in WALLS:
+            m[k] = float(np.mean([row[k] for row in alone or rows]))
+        cells = ["n/a" if np.isnan(v) else f"{v:,.0f}" for v in m.values()]
+        if not alone:
+            cells[-len(WALLS):] = [c + " †" for c in cells[-len(WALLS):]]
+            marked = True
+        lines.append(f"| {e} | " + " | ".join(cells) + " |")
+        data["entries"][e]["cost"] = {**m, "walls_from_shared_machine": not alone}
+    if marked:
+        lines += ["", f"†: every run of the entry shared the machine with other work (a mean "
+                  f"load above {SHARED_ABOVE} x the cores while it ran), so its wall times are "
+                  "not its own. Where some of an entry's runs had the machine to themselves, "
+                  "its wall times are theirs."]
     return lines, data
+
+
+WALLS = ("train_wall_s", "eval_wall_s")
+
+
+def was_shared(run: BenchRun) -> bool:
+    """Whether the machine was shared while the run ran (its summary's machine_load; a run
+    made before that was recorded counts as not shared)."""
+    return bool(run.summary.get("machine_load", {}).get("shared", False))
 
 
 def write_benchmark_report(name: str, commit: str, folders: list[Path], path: Path,

@@ -33,6 +33,7 @@ from harness.pipeline.state import RunState, default_run_name, resolve_resume
 from harness.pipeline.summary import build_summary, parent_metrics, run_doc, run_tables
 from harness.pipeline.videos import record_videos
 from harness.runtime.records.journal import Journal
+from harness.runtime.records.machine_load import LoadSampler
 from harness.runtime.records.numerics import (
     numerics_fingerprint,
     numerics_id,
@@ -58,9 +59,15 @@ class Run:
     def execute(self) -> Path:
         """Every phase, in order; the path of summary.json."""
         self.prepare()
-        self.train()
-        self.evaluate()
-        self.extras()
+        load = LoadSampler(earlier=self.state.data.get("machine_load")).start()
+        try:
+            self.train()
+            self.evaluate()
+            self.extras()
+        finally:
+            figures = load.stop()
+        # what else ran beside it: its wall times are its own only on an unshared machine
+        self.summary["machine_load"] = self.state.data["machine_load"] = figures
         return self.finish()
 
     # ------------------------------------------------------------------ prepare
