@@ -30,12 +30,19 @@ def _episodes(path: Path) -> list[dict]:
     return sorted(rows, key=lambda r: (r["task"], r["index"]))
 
 
-def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
+def _start_killable(tmp_path: Path, args: list[str]) -> tuple[subprocess.Popen, Path]:
+    """`harness run <args>` named "killed" in the background, to be SIGKILLed; its
+    output_dir."""
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *ARGS,
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *args,
                              f"output_dir={out}", "run_name=killed"], cwd=tmp_path, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return proc, out
+
+
+def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
+    proc, out = _start_killable(tmp_path, ARGS)
     journal = out / "killed" / "journal.jsonl"
     deadline = time.time() + 240
     while time.time() < deadline:  # kill once the first task is logged and the second begun
@@ -93,11 +100,7 @@ TRAINING = ["method=act", "method.demos=2", "method.steps=100", "tasks=[lift_can
 def test_a_run_killed_in_training_keeps_the_tasks_it_trained(tmp_path):
     # ACT trains one task per job: a kill after the first task's training loses only the
     # second's, and the resumed run equals an uninterrupted one, tracked once
-    out = tmp_path / "out"
-    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", *TRAINING,
-                             f"output_dir={out}", "run_name=killed"], cwd=tmp_path, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc, out = _start_killable(tmp_path, TRAINING)
     kept = out / "killed" / "train" / "jobs"
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None \
