@@ -203,15 +203,13 @@ def sim_section(sim: str, runs: list[BenchRun], focus: str = FOCUS
     for e in order:
         mine = [r for r in runs if r.entry == e]
         rows = [cost_row(r) for r in mine]
-        m = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
         # wall times from the runs that had the machine to themselves, where there are any
         alone = [row for row, r in zip(rows, mine) if not was_shared(r)]
-        for k in WALLS:
-            m[k] = float(np.mean([row[k] for row in alone or rows]))
-        cells = ["n/a" if np.isnan(v) else f"{v:,.0f}" for v in m.values()]
-        if not alone:
-            cells[-len(WALLS):] = [c + " †" for c in cells[-len(WALLS):]]
-            marked = True
+        m = {k: float(np.mean([row[k] for row in (alone or rows if k in WALLS else rows)]))
+             for k in rows[0]}
+        cells = [("n/a" if np.isnan(v) else f"{v:,.0f}")
+                 + (" †" if k in WALLS and not alone else "") for k, v in m.items()]
+        marked = marked or not alone
         lines.append(f"| {e} | " + " | ".join(cells) + " |")
         data["entries"][e]["cost"] = {**m, "walls_from_shared_machine": not alone}
     if marked:

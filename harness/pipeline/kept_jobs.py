@@ -56,6 +56,7 @@ class KeptJobs:
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
+        self.reused = 0  # kept results handed over instead of a run of their job
 
     def _path(self, key: str) -> Path:
         return self.folder / f"{key}.pkl"
@@ -67,6 +68,7 @@ class KeptJobs:
             path = self._path(job_key(job)) if getattr(job, "kept", False) else None
             if path is not None and path.exists():
                 done.append(pickle.loads(path.read_bytes()))
+                self.reused += 1
             else:
                 todo.append(job)
         return done, todo

@@ -50,15 +50,13 @@ def _register(tracker: Tracker, parent: str, tags: dict[str, str], echo):
 
 
 def _tracked_jobs(plan: Plan, workers: Session | SerialSession, jobs: list, bar: bool, echo,
-                  kept: KeptJobs, reused: list[int]):
+                  kept: KeptJobs):
     """A batch of a method's training jobs on the training phase's workers, with their
-    progress in the log; the kept results of jobs a killed session finished come first,
-    and `reused` counts them."""
+    progress in the log; the kept results of jobs a killed session finished come first."""
     label = f"training {plan.worker.method}: {job_label(jobs)}"
     done, todo = kept.split(jobs)
     if done:
         echo(f"{label}: {len(done)} of {len(jobs)} finished before the run was stopped, kept")
-        reused.append(len(done))
     return tracked(itertools.chain(done, kept.run(todo, workers.run)), label, len(jobs),
                    "jobs", bar=bar, echo=echo)
 
@@ -80,13 +78,12 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         bar = cfg.get("progress_bar", True)
         # one set of workers for every batch the method hands over (dozens for ViTaR)
         session = plan.session(rollouts)
-        kept, reused = KeptJobs(run_dir / "train" / "jobs"), []
+        kept = KeptJobs(run_dir / "train" / "jobs")
         ctx = TrainContext(
             sim=plan.worker.sim, engine=plan.worker.engine, control_hz=plan.worker.control_hz,
             rollout=plan.worker.rollout, tasks=plan.tasks, seed=training_seed(cfg),
             work_dir=run_dir / "train", cache_dir=output_dir / "datasets",
-            run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo, kept,
-                                           reused),
+            run=lambda jobs: _tracked_jobs(plan, session, list(jobs), bar, echo, kept),
             workers=session.workers,
             base=plan.worker.base, base_config=plan.worker.base_config,
             realism=plan.worker.realism,
@@ -102,8 +99,8 @@ def train_method(plan: Plan, cfg: dict, run_dir: Path, output_dir: Path, tracker
         finally:
             session.close()
         report = {"updates": updates, "report": getattr(method, "report", {})}
-        if reused:  # this session's wall time leaves out what an earlier one trained
-            report["report"].setdefault("cost", {})["reused_training_jobs"] = sum(reused)
+        if kept.reused:  # this session's wall time leaves out what an earlier one trained
+            report["report"].setdefault("cost", {})["reused_training_jobs"] = kept.reused
         done.parent.mkdir(parents=True, exist_ok=True)
         done.write_text(json.dumps(report, indent=2, default=float))
         tracker.client.log_artifact(parent, str(done))
