@@ -58,7 +58,7 @@ def test_a_bad_value_exits_2_from_the_command_line_itself(tmp_path):
 
 def test_unknown_command_lists_commands(tmp_path):
     res = harness("fly", cwd=tmp_path)
-    assert res.returncode == 2 and "unknown command 'fly'; valid: ablations, benchmark, " \
+    assert res.returncode == 2 and "unknown command 'fly'; valid: ablations, archive, benchmark, " \
         "compare, config, export-demos, gallery, list, merge, multiscale, nightly, parity, " \
         "report, run, serve-base, stability, sync, tactile, trials, ui" in res.stderr
 
