@@ -81,7 +81,7 @@ def export(cfg: ArchiveConfig, echo=say) -> int:
     out, archive = Path(cfg.output_dir), Path(cfg.archive)
     keep = runs_the_plan_reads() if cfg.keep_models is None else set(cfg.keep_models)
     tracker = Tracker(cfg.store_uri(), out)
-    new = 0
+    new = failed = 0
     for bench in _benchmarks(out / "benchmarks", cfg.benchmarks):
         dest = archive / bench.name
         state = json.loads((bench / STATE).read_text())
@@ -92,8 +92,13 @@ def export(cfg: ArchiveConfig, echo=say) -> int:
                 continue
             if (dest / "runs" / run / RECORDS).exists():
                 continue
-            done = export_run(tracker.client, out / run, dest / "runs" / run,
-                              keep_models="all" in keep or run in keep)
+            try:
+                done = export_run(tracker.client, out / run, dest / "runs" / run,
+                                  keep_models="all" in keep or run in keep)
+            except ValueError as exc:  # one run that cannot be kept; the others still are
+                echo(f"archive: {bench.name}/{run}: not archived: {exc}")
+                failed += 1
+                continue
             log = bench / "logs" / f"{run}.log"
             if log.exists():
                 (dest / "logs").mkdir(parents=True, exist_ok=True)
@@ -110,7 +115,7 @@ def export(cfg: ArchiveConfig, echo=say) -> int:
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(cache, target)
     echo(f"archive: {new} run(s) added to {archive}")
-    return 0
+    return 1 if failed else 0
 
 
 def restore(cfg: ArchiveConfig, echo=say) -> int:

@@ -131,6 +131,10 @@ def export_run(client, folder: Path, dest: Path, keep_models: bool = False) -> A
     state = json.loads((folder / "run.json").read_text())
     if state.get("status") != "finished" or not (folder / "summary.json").is_file():
         raise ValueError(f"run {folder.name} is not finished: only a finished run is archived")
+    parent = state.get("parent_run_id") or ""
+    if not parent or parent.startswith("offline-"):
+        raise ValueError(f"run {folder.name} has MLflow writes waiting in its outbox: send "
+                         f"them first (harness sync {folder.name})")
     tmp = dest.with_name(dest.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
     left_out: list[str] = []
@@ -148,7 +152,7 @@ def export_run(client, folder: Path, dest: Path, keep_models: bool = False) -> A
         if path.stat().st_size > 1 << 16:
             by_hash[_sha(path)] = f"folder/{rel.as_posix()}"
     records = []
-    for n, run in enumerate(mlflow_family(client, state["parent_run_id"])):
+    for n, run in enumerate(mlflow_family(client, parent)):
         rid = run.info.run_id
         artifact_files, model_dirs = _artifact_files(client, rid)
         left_out += [f"artifacts/{n}/{d}/ (an MLflow-format model)" for d in model_dirs]
