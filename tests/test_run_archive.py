@@ -84,6 +84,7 @@ def test_an_archived_benchmark_is_restored_whole_and_not_run_again(archived, tmp
     kept = archive / "arch" / "runs" / RUN
     records = json.loads((kept / "mlflow.json").read_text())
     assert len(records["runs"]) == 4  # the run, its task, its matched reference, its task
+    assert "avx512" in records["archived_on"]  # the machine its wall times are from
     assert not (kept / "folder" / "videos").exists()
     assert any("demos_lift_can" in p for p in records["left_out"])  # made again, not kept
     assert "artifacts/0/models/lift_can/policy/ (an MLflow-format model)" in records["left_out"]

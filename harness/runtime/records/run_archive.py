@@ -54,6 +54,28 @@ class ArchivedRun:
 
 
 # ---------------------------------------------------------------------- export
+def machine_facts() -> dict[str, Any]:
+    """The machine the archive is written on (a run is archived minutes after it ends, on
+    its own machine): two machines of one CPU name here differ 2x in speed, so a wall time
+    means something only beside the machine it was measured on."""
+    facts: dict[str, Any] = {}
+    try:
+        facts["machine_id"] = Path("/etc/machine-id").read_text().strip()
+    except OSError:
+        pass
+    try:
+        info = Path("/proc/cpuinfo").read_text().split("\n\n")[0]
+    except OSError:
+        return facts
+    fields = dict(line.split(":", 1) for line in info.splitlines() if ":" in line)
+    fields = {k.strip(): v.strip() for k, v in fields.items()}
+    facts.update({"cpu": fields.get("model name"), "cpu_family": fields.get("cpu family"),
+                  "cpu_model": fields.get("model"), "bogomips": fields.get("bogomips"),
+                  "avx512": "avx512f" in fields.get("flags", "").split(),
+                  "cores": os.cpu_count()})
+    return facts
+
+
 def mlflow_family(client, parent_id: str) -> list[Any]:
     """The run, its children, its matched reference cohort and that one's children: every
     MLflow run a finished `harness run` made, parents before their children."""
@@ -189,6 +211,7 @@ def export_run(client, folder: Path, dest: Path, keep_models: bool = False) -> A
     meta = {"format": ARCHIVE_FORMAT, "run": folder.name,
             "output_dir": state["config"].get("output_dir"),
             "tracking_uri": client.tracking_uri, "models_kept": keep_models,
+            "archived_on": machine_facts(),
             "left_out": left_out, "runs": records}
     (tmp / RECORDS).write_text(json.dumps(meta, indent=1, sort_keys=True))
     shutil.rmtree(dest, ignore_errors=True)
