@@ -5,14 +5,17 @@
 #
 #   scripts/benchmark_all.sh [OUTPUT_DIR]          (default: runs/benchmark)
 #
-# 1. `harness archive restore=true` puts every run kept in results/benchmarks/ back into
-#    OUTPUT_DIR and its MLflow store (nothing is done for a run already there);
-# 2. a git worktree at the benchmark's commit (results/benchmarks/*/benchmark.json, else
-#    BENCHMARK_COMMIT, else HEAD) runs `harness benchmark` table by table, then the pages:
-#    the runs come from that commit whatever this checkout is at;
-# 3. every ARCHIVE_EVERY seconds (300) this checkout's `harness archive` adds the runs that
-#    have finished to results/benchmarks/, and with COMMIT_ARCHIVE=1 commits that folder
-#    alone (each run's files are written once, so each commit adds only new runs).
+# 1. a git worktree at the benchmark's commit (results/benchmarks/*/benchmark.json, else
+#    BENCHMARK_COMMIT, else HEAD) is made if it is not there;
+# 2. `harness archive restore=true` puts every run kept in results/benchmarks/ back into
+#    OUTPUT_DIR and its MLflow store, and every finished page's published files into the
+#    worktree (nothing is done for a run already there);
+# 3. the worktree runs `harness benchmark` table by table, then the pages: the runs come
+#    from that commit whatever this checkout is at;
+# 4. every ARCHIVE_EVERY seconds (300) this checkout's `harness archive` adds the runs and
+#    pages that have finished to results/benchmarks/, and with COMMIT_ARCHIVE=1 commits
+#    that folder alone (each run's files are written once, so each commit adds only new
+#    runs).
 # Logs: OUTPUT_DIR/benchmark_all.log and OUTPUT_DIR/bench_<table>.log.
 set -euo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -35,12 +38,13 @@ done
 commit=${commit:-$(git -C "$REPO" rev-parse HEAD)}
 WORKTREE=${WORKTREE:-$OUT/code-${commit:0:10}}
 
-[ -d "$ARCHIVE" ] && harness archive restore=true "archive=$ARCHIVE" "output_dir=$OUT" >> "$LOG" 2>&1
 [ -d "$WORKTREE" ] || git -C "$REPO" worktree add --detach "$WORKTREE" "$commit" >> "$LOG" 2>&1
+[ -d "$ARCHIVE" ] && harness archive restore=true "archive=$ARCHIVE" "output_dir=$OUT" \
+  "worktree=$WORKTREE" >> "$LOG" 2>&1
 say "benchmark at $commit in $WORKTREE, output $OUT"
 
 archive_now() {
-  harness archive "archive=$ARCHIVE" "output_dir=$OUT" >> "$LOG" 2>&1 || return 0
+  harness archive "archive=$ARCHIVE" "output_dir=$OUT" "worktree=$WORKTREE" >> "$LOG" 2>&1 || return 0
   if [ "${COMMIT_ARCHIVE:-0}" = 1 ] && [ -n "$(git -C "$REPO" status --porcelain -- results/benchmarks)" ]; then
     git -C "$REPO" add results/benchmarks
     git -C "$REPO" commit -q -m "results/benchmarks: the benchmark's finished runs so far (harness archive)" \

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from harness.commands.archive import runs_the_plan_reads
+from harness.pipeline.benchmark_archive import runs_the_plan_reads
 from tests.harness_cli import harness
 
 pytestmark = pytest.mark.slow
@@ -120,7 +120,7 @@ def test_an_archived_benchmark_is_restored_whole_and_not_run_again(archived, tmp
 
 
 def test_a_restore_cut_short_is_done_again_without_copies(archived, tmp_path, monkeypatch):
-    from harness.commands.archive import ArchiveConfig, restore
+    from harness.pipeline.benchmark_archive import BenchmarkArchive
 
     (old, archive), new = archived, tmp_path / "new"
     calls = {"n": 0}
@@ -132,13 +132,15 @@ def test_a_restore_cut_short_is_done_again_without_copies(archived, tmp_path, mo
             raise KeyboardInterrupt("the machine went away")
         return real(self, *args, **kwargs)
 
-    cfg = ArchiveConfig(output_dir=str(new), archive=str(archive), restore=True)
+    def restore() -> None:
+        BenchmarkArchive(archive, new, None, lambda *_: None).restore(None, None)
+
     monkeypatch.setattr(MlflowClient, "log_artifact", dies_on_the_third)
     with pytest.raises(KeyboardInterrupt):
-        restore(cfg, echo=lambda *_: None)
+        restore()
     assert not (new / RUN).exists()  # no folder: not restored
     monkeypatch.setattr(MlflowClient, "log_artifact", real)
-    restore(cfg, echo=lambda *_: None)
+    restore()
     assert _tree(new) == _tree(old)  # one copy of each run
 
 
@@ -155,3 +157,47 @@ def test_bad_archive_settings_name_the_value(tmp_path):
     assert res.returncode == 2 and "is not a folder" in res.stderr
     res = harness("archive", f"output_dir={tmp_path}", cwd=tmp_path)
     assert res.returncode == 2 and "no benchmarks" in res.stderr
+
+
+def test_a_finished_page_is_archived_with_what_it_published_and_the_runs_it_made(tmp_path):
+    from harness.pipeline.benchmark import BenchmarkState, Page, run_pages
+
+    out, wt, archive = tmp_path / "out", tmp_path / "wt", tmp_path / "archive"
+    (wt / "docs").mkdir(parents=True)
+    (wt / "docs" / "abl.md").write_text("# the page\n")
+    (wt / "docs" / "abl.json").write_text("{}")
+    res = harness("run", "method=reference", "tasks=[lift_can]", "episodes=1", "videos=0",
+                  "executor=serial", f"output_dir={out / 'abl'}", "run_name=variant",
+                  cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    (out / "abl" / "ablations.json").write_text('{"variants": ["variant"]}')
+    command = ["harness", "ablations", f"output_dir={out}/abl", "publish=docs/abl.md"]
+    state = BenchmarkState.open(out / "benchmarks" / "pages", "pages", "c" * 40, False)
+    state.cells["page/abl"] = {"page": "abl", "status": "finished", "command": command,
+                               "attempts": 1}
+    state.cells["page/later"] = {"page": "later", "status": "running", "attempts": 1}
+    state.save()
+    res = harness("archive", f"output_dir={out}", f"archive={archive}", f"worktree={wt}",
+                  cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    page = archive / "pages" / "pages" / "abl"
+    assert (page / "published" / "docs" / "abl.json").exists()
+    assert (page / "outputs" / "abl" / "runs" / "variant" / "mlflow.json").exists()
+    assert not (archive / "pages" / "pages" / "later").exists()  # not finished
+
+    out2, wt2 = tmp_path / "out2", tmp_path / "wt2"
+    wt2.mkdir()
+    res = harness("archive", "restore=true", f"output_dir={out2}", f"archive={archive}",
+                  f"worktree={wt2}", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert (wt2 / "docs" / "abl.md").read_text() == "# the page\n"
+    assert json.loads((out2 / "abl" / "ablations.json").read_text()) == {"variants": ["variant"]}
+    assert _episodes(out2 / "abl" / "variant") == _episodes(out / "abl" / "variant")
+    client = MlflowClient(f"sqlite:///{out2 / 'abl' / 'mlflow.db'}")
+    assert [r.info.run_name for e in client.search_experiments()
+            for r in client.search_runs([e.experiment_id])
+            if r.info.run_name == "variant"] == ["variant"]
+    said = []
+    state = BenchmarkState.open(out2 / "benchmarks" / "pages", "pages", "c" * 40, False)
+    run_pages(state, [Page.of("abl", {"command": command})], out2, {}, said.append)
+    assert said == ["benchmark: page abl: made earlier, kept"]
