@@ -6,6 +6,7 @@ new ids, and a frozen base named by its run gives the old store's episodes."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -21,9 +22,9 @@ OVERRIDES = ("overrides=[protocol=smoke,'tasks=[lift_can]',episodes=2,videos=0,"
 RUN = "arch__pybullet__act__t0"
 
 
-def _benchmark(out: Path, cwd: Path):
+def _benchmark(out: Path, cwd: Path, isolated: bool = False):
     return harness("benchmark", "name=arch", "methods=[act]", OVERRIDES, f"output_dir={out}",
-                   "allow_mixed=true", cwd=cwd)
+                   "allow_mixed=true", cwd=cwd, isolated=isolated)
 
 
 def _tree(out: Path) -> list[dict]:
@@ -201,3 +202,38 @@ def test_a_finished_page_is_archived_with_what_it_published_and_the_runs_it_made
     state = BenchmarkState.open(out2 / "benchmarks" / "pages", "pages", "c" * 40, False)
     run_pages(state, [Page.of("abl", {"command": command})], out2, {}, said.append)
     assert said == ["benchmark: page abl: made earlier, kept"]
+
+
+def test_a_running_runs_finished_training_is_kept_for_the_next_machine(tmp_path):
+    """in_progress=true keeps the training jobs a run has finished; on a new machine (the
+    same output folder, emptied) the run starts again, takes them and gives the same
+    episodes; once archived finished, they leave the archive."""
+    out, archive = tmp_path / "out", tmp_path / "archive"
+    assert _benchmark(out, tmp_path).returncode == 0
+    episodes = _episodes(out / RUN)
+    for path, key in ((out / "benchmarks" / "arch" / "benchmark.json", "cells"),
+                      (out / RUN / "run.json", None)):  # as if stopped in training
+        data = json.loads(path.read_text())
+        if key:
+            data[key]["univtac/pybullet/act/t0"]["status"] = "running"
+        else:
+            data["status"] = "running"
+        path.write_text(json.dumps(data))
+    res = harness("archive", f"output_dir={out}", f"archive={archive}", "in_progress=true",
+                  cwd=tmp_path)
+    assert res.returncode == 0 and "1 finished training job(s) kept" in res.stdout
+    assert not (archive / "arch" / "runs").exists()  # not finished: not archived
+    shutil.rmtree(out)  # the machine is gone: new processes (this one's store is cached)
+    res = harness("archive", "restore=true", f"output_dir={out}", f"archive={archive}",
+                  cwd=tmp_path, isolated=True)
+    assert res.returncode == 0, res.stderr
+    res = _benchmark(out, tmp_path, isolated=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    log = (out / "benchmarks" / "arch" / "logs" / f"{RUN}.log").read_text()
+    assert "1 of 1 finished before the run was stopped, kept" in log
+    assert _episodes(out / RUN) == episodes
+    res = harness("archive", f"output_dir={out}", f"archive={archive}", cwd=tmp_path,
+                  isolated=True)
+    assert res.returncode == 0, res.stderr
+    assert (archive / "arch" / "runs" / RUN / "mlflow.json").exists()
+    assert not (archive / "arch" / "kept_jobs" / RUN).exists()

@@ -20,6 +20,12 @@ pages' runs beside them and their published files into `worktree`, and the bench
 state with them: `harness benchmark` run there afterwards keeps them as finished and runs
 the rest. Without `worktree` pages are neither archived nor restored (they are made again).
 
+`in_progress=true` also keeps what a running run has finished of its training (each
+task's job: harness.pipeline.kept_jobs), for a machine about to stop: restored into the
+same output folder, the run starts again and takes them instead of training those tasks
+again (a job is named by its fields, the demonstrations' path among them, so another
+output folder trains them again). They leave the archive when the run is archived.
+
 Model files are kept only for the runs conf/benchmark.yaml names (a frozen base, a learning
 curve's trained point, a stability protocol's run): `keep_models=[...]` names others,
 `keep_models=[all]` keeps every run's.
@@ -45,6 +51,7 @@ class ArchiveConfig(StoreSettings):
     benchmarks: list[str] | None = None  # null: every benchmark found
     keep_models: list[str] | None = None  # runs whose model files are kept; null: the plan's
     worktree: str | None = None  # the checkout the pages published into; null: no pages
+    in_progress: bool = False  # also a running run's finished training jobs (before a stop)
 
     def validate(self) -> None:
         super().validate()
@@ -76,7 +83,7 @@ def run_archive(cfg: ArchiveConfig, echo=say) -> int:
     benchmarks = sorted(p.parent for p in (Path(cfg.output_dir) / "benchmarks").glob(
         f"*/{STATE}") if cfg.benchmarks is None or p.parent.name in cfg.benchmarks)
     keep = runs_the_plan_reads() if cfg.keep_models is None else set(cfg.keep_models)
-    failed = archive.export(benchmarks, keep, worktree)
+    failed = archive.export(benchmarks, keep, worktree, cfg.in_progress)
     echo(f"archive: {archive.added} run(s) added to {cfg.archive}"
          + (f"; {failed} could not be archived" if failed else ""))
     return 1 if failed else 0

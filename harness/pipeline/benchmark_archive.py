@@ -11,6 +11,11 @@ Under `<archive>/<benchmark>/`:
                                    reads them: multiscale and the report read the
                                    ablations'), and that folder's JSON files
     pages/<page>/page.json         its record in the state, written last: the page is whole
+    kept_jobs/<run>/               (in_progress) an unfinished run's finished training jobs
+                                   (harness.pipeline.kept_jobs): on a new machine the run,
+                                   started again in the same output folder, takes them
+                                   instead of training those tasks again; dropped once the
+                                   run is archived finished
 
 and `<archive>/datasets/`: the matched reference cohorts' episode caches. Everything is
 written once; only benchmark.json is rewritten, and it is small.
@@ -32,6 +37,7 @@ from harness.runtime.records.tracking import Tracker, resolve_tracking_uri
 RUN_NAME = re.compile(r"[A-Za-z0-9_]+__[a-z]+__[A-Za-z0-9_]+__t\d+")
 CACHES = "datasets/reference_episodes_*.json"  # the matched reference cohorts' episodes
 PAGE = "page.json"
+KEPT = "kept_jobs"
 
 Echo = Callable[[str], Any]
 
@@ -71,13 +77,17 @@ class BenchmarkArchive:
         self.added = 0  # runs archived by this export
 
     # ------------------------------------------------------------------ export
-    def export(self, benchmarks: list[Path], keep: set[str], worktree: Path | None) -> int:
-        """Every finished run and page not archived yet; the number that failed."""
+    def export(self, benchmarks: list[Path], keep: set[str], worktree: Path | None,
+               in_progress: bool = False) -> int:
+        """Every finished run and page not archived yet (`in_progress`: and the training
+        jobs a running run has finished); the number that failed."""
         failed = 0
         for bench in benchmarks:
             dest = self.root / bench.name
             state = json.loads((bench / STATE).read_text())
             for key, record in state["cells"].items():
+                if in_progress and record.get("status") == "running" and record.get("run"):
+                    self._export_kept_jobs(record["run"], dest)
                 if record.get("status") != "finished":
                     continue
                 if key.startswith("page/"):
@@ -110,9 +120,19 @@ class BenchmarkArchive:
         failed = self._export_one(self.tracker.client, self.out / run, dest / "runs" / run,
                                   "all" in keep or run in keep, f"{bench.name}/{run}")
         log = bench / "logs" / f"{run}.log"
-        if not failed and log.exists() and (dest / "runs" / run).is_dir():
-            _copy_new(log, dest / "logs" / log.name)
+        if not failed and (dest / "runs" / run).is_dir():
+            if log.exists():
+                _copy_new(log, dest / "logs" / log.name)
+            shutil.rmtree(dest / KEPT / run, ignore_errors=True)  # the run is whole now
         return failed
+
+    def _export_kept_jobs(self, run: str, dest: Path) -> None:
+        jobs = sorted((self.out / run / "train" / "jobs").glob("*.pkl"))
+        for job in jobs:
+            _copy_new(job, dest / KEPT / run / job.name)
+        if jobs:
+            self.echo(f"archive: {dest.name}/{run}: running; {len(jobs)} finished training "
+                      f"job(s) kept")
 
     def _export_page(self, record: dict[str, Any], dest: Path, worktree: Path | None) -> int:
         page = dest / "pages" / record["page"]
@@ -168,6 +188,12 @@ class BenchmarkArchive:
                     self.echo(f"archive: {name}/{archived.name}: restored into {self.out}")
             for log in sorted((src.parent / "logs").glob("*.log")):
                 _copy_new(log, self.out / "benchmarks" / name / "logs" / log.name)
+            for jobs in sorted((src.parent / KEPT).glob("*")):
+                if run_status(self.out / jobs.name) != "finished":
+                    for job in sorted(jobs.glob("*.pkl")):
+                        _copy_new(job, self.out / jobs.name / "train" / "jobs" / job.name)
+                    self.echo(f"archive: {name}/{jobs.name}: its finished training jobs put "
+                              f"back (the run starts again and takes them)")
             pages = self._restore_pages(src.parent / "pages", worktree)
             merge_state(src, self.out / "benchmarks" / name, {p.name for p in runs}, pages)
             self.echo(f"archive: {name}: {len(runs)} run(s), {len(pages)} page(s) in place")
