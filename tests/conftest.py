@@ -28,7 +28,7 @@ def adapter(request):
 # module's tests go to one worker, so each fixture is built once. A new module with such a
 # fixture belongs here.
 ONE_WORKER_MODULES = ("test_method_contract", "test_demos", "test_faults", "test_remote_base",
-                      "test_shards", "test_executors")
+                      "test_shards", "test_executors", "test_run_archive")
 
 # The longest tests (1-4 minutes each on 2 cores) start first, so that the two workers
 # finish together instead of one running a long test alone at the end.
