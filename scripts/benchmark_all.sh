@@ -16,12 +16,14 @@
 #    pages that have finished to results/benchmarks/, and with COMMIT_ARCHIVE=1 commits
 #    that folder alone (each run's files are written once, so each commit adds only new
 #    runs).
-# Logs: OUTPUT_DIR/benchmark_all.log and OUTPUT_DIR/bench_<table>.log.
+# TABLES= (a list, or empty) and PAGES=0 choose what runs. Logs: OUTPUT_DIR/benchmark_all.log
+# and OUTPUT_DIR/bench_<table>.log.
 set -euo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 OUT=$(realpath -m "${1:-$REPO/runs/benchmark}")
 ARCHIVE=$REPO/results/benchmarks
-TABLES=${TABLES:-"univtac_pybullet over_act_pybullet physical_pybullet univtac_others"}
+TABLES=${TABLES-"univtac_pybullet over_act_pybullet physical_pybullet univtac_others"}
+PAGES=${PAGES:-1}  # 0: the tables only
 mkdir -p "$OUT"
 LOG=$OUT/benchmark_all.log
 say() { echo "$(date -u +%FT%TZ) $*" | tee -a "$LOG"; }
@@ -58,9 +60,11 @@ archive_now() {
    python -m harness benchmark "table=$t" "output_dir=$OUT" >> "$OUT/bench_$t.log" 2>&1
    say "table $t: exit $?"
  done
- say "pages"
- python -m harness benchmark "pages=[all]" "output_dir=$OUT" >> "$OUT/bench_pages.log" 2>&1
- say "pages: exit $?") &
+ if [ "$PAGES" = 1 ]; then
+   say "pages"
+   python -m harness benchmark "pages=[all]" "output_dir=$OUT" >> "$OUT/bench_pages.log" 2>&1
+   say "pages: exit $?"
+ fi) &
 runner=$!
 trap 'pkill -P "$runner"; kill "$runner"' INT TERM  # its benchmark child, and it
 while kill -0 "$runner" 2>/dev/null; do
