@@ -39,8 +39,11 @@ from pathlib import Path
 from harness.commandline.command import Command
 from harness.commandline.compose import UsageError
 from harness.commandline.settings import StoreSettings
-from harness.pipeline.benchmark import STATE
-from harness.pipeline.benchmark_archive import BenchmarkArchive, runs_the_plan_reads
+from harness.pipeline.benchmark_archive import (
+    BenchmarkArchive,
+    benchmark_folders,
+    runs_the_plan_reads,
+)
 from harness.runtime.records.progress import say
 
 
@@ -65,8 +68,7 @@ class ArchiveConfig(StoreSettings):
             raise UsageError(f"worktree {self.worktree!r} is not a folder: give the checkout "
                              f"the benchmark ran its pages in")
         if not self.restore and self.benchmarks is not None:
-            found = sorted(p.parent.name for p in
-                           (Path(self.output_dir) / "benchmarks").glob(f"*/{STATE}"))
+            found = [p.name for p in benchmark_folders(Path(self.output_dir))]
             bad = [b for b in self.benchmarks if b not in found]
             if bad:
                 raise UsageError(f"no benchmark {bad} in {self.output_dir}; found: "
@@ -80,8 +82,7 @@ def run_archive(cfg: ArchiveConfig, echo=say) -> int:
     if cfg.restore:
         archive.restore(cfg.benchmarks, worktree)
         return 0
-    benchmarks = sorted(p.parent for p in (Path(cfg.output_dir) / "benchmarks").glob(
-        f"*/{STATE}") if cfg.benchmarks is None or p.parent.name in cfg.benchmarks)
+    benchmarks = benchmark_folders(Path(cfg.output_dir), cfg.benchmarks)
     keep = runs_the_plan_reads() if cfg.keep_models is None else set(cfg.keep_models)
     failed = archive.export(benchmarks, keep, worktree, cfg.in_progress)
     echo(f"archive: {archive.added} run(s) added to {cfg.archive}"

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from harness.pipeline.benchmark import STATE, benchmark_plan, run_status
+from harness.pipeline.benchmark import STATE, BenchmarkState, benchmark_plan, run_status
 from harness.runtime.records.run_archive import RECORDS, export_run, restore_run
 from harness.runtime.records.tracking import Tracker, resolve_tracking_uri
 
@@ -48,6 +48,12 @@ def runs_the_plan_reads() -> set[str]:
     texts = [str(o) for spec in plan["entries"].values() for o in spec.get("overrides", [])]
     texts += [str(part) for spec in plan["pages"].values() for part in spec["command"]]
     return {m for text in texts for m in RUN_NAME.findall(text)}
+
+
+def benchmark_folders(output_dir: Path, wanted: list[str] | None = None) -> list[Path]:
+    """The benchmarks' folders under `output_dir` (those named in `wanted`; null: all)."""
+    return sorted(p.parent for p in (Path(output_dir) / "benchmarks").glob(f"*/{STATE}")
+                  if wanted is None or p.parent.name in wanted)
 
 
 def page_outputs(command: list[str], output_dir: Path) -> tuple[list[str], list[str]]:
@@ -182,10 +188,8 @@ class BenchmarkArchive:
             if wanted is not None and name not in wanted:
                 continue
             runs = sorted(p.parent for p in (src.parent / "runs").glob(f"*/{RECORDS}"))
-            for archived in runs:
-                if run_status(self.out / archived.name) != "finished":
-                    restore_run(self.tracker, archived, self.out)
-                    self.echo(f"archive: {name}/{archived.name}: restored into {self.out}")
+            for done in self._restore_runs(self.tracker, runs, self.out):
+                self.echo(f"archive: {name}/{done}: restored into {self.out}")
             for log in sorted((src.parent / "logs").glob("*.log")):
                 _copy_new(log, self.out / "benchmarks" / name / "logs" / log.name)
             for jobs in sorted((src.parent / KEPT).glob("*")):
@@ -200,6 +204,14 @@ class BenchmarkArchive:
         for cache in sorted(self.root.glob(CACHES)):
             _copy_new(cache, self.out / cache.relative_to(self.root))
 
+    @staticmethod
+    def _restore_runs(tracker: Tracker, archived: list[Path], folder: Path) -> list[str]:
+        """The archived runs not finished in `folder` put back there; their names."""
+        todo = [a for a in archived if run_status(folder / a.name) != "finished"]
+        for a in todo:
+            restore_run(tracker, a, folder)
+        return [a.name for a in todo]
+
     def _restore_pages(self, pages: Path, worktree: Path | None) -> dict[str, dict]:
         """The archived pages put back (their runs, files and published pages); their
         records. Without a worktree a page is not put back: it will be made again."""
@@ -213,9 +225,8 @@ class BenchmarkArchive:
             for sub in sorted((page / "outputs").glob("*")):
                 folder = self.out / sub.name
                 tracker = Tracker(resolve_tracking_uri(None, folder), folder)
-                for archived in sorted(p.parent for p in sub.glob(f"runs/*/{RECORDS}")):
-                    if run_status(folder / archived.name) != "finished":
-                        restore_run(tracker, archived, folder)
+                self._restore_runs(tracker, sorted(p.parent for p in
+                                                   sub.glob(f"runs/*/{RECORDS}")), folder)
                 for path in sorted((sub / "files").glob("*")):
                     _copy_new(path, folder / path.name)
             published = page / "published"
@@ -242,10 +253,8 @@ def merge_state(archived: Path, folder: Path, runs: set[str],
         data = mine
     else:
         data["cells"] = cells
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True))
-    tmp.replace(path)
+    BenchmarkState(path, data["name"], data["commit"], data["started"], data["cells"],
+                   data.get("history", [])).save()
 
 
 def _copy_new(src: Path, target: Path) -> None:

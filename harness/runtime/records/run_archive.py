@@ -242,16 +242,13 @@ def _rewrite_json_files(root: Path, rewrite) -> None:
             path.write_text(new)
 
 
-def _discard_cut_short(client, old_ids: list[str]) -> int:
+def _discard_cut_short(client, old_ids: list[str]) -> None:
     """Delete the runs an interrupted restore of these old ids left in the store."""
-    found = 0
     experiments = [e.experiment_id for e in client.search_experiments()]
     for old in old_ids:
         for run in client.search_runs(experiments,
                                       filter_string=f"tags.`{ARCHIVED_ID}` = '{old}'"):
             client.delete_run(run.info.run_id)
-            found += 1
-    return found
 
 
 def _batches(items: list, size: int):
